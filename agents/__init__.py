@@ -1,0 +1,1 @@
+"""The learners of mjx_harvest, imported as ``mjx_harvest.agents``."""

@@ -1,0 +1,1 @@
+"""The tasks of mjx_harvest, imported as ``mjx_harvest.envs``."""

@@ -1,0 +1,252 @@
+"""The harvest task (DESIGN.md §3.1): an FR3 under OSC reaches a fruit among branches.
+
+Every agent period (0.5 s) the agent chooses the OSC target and the null-space torques; the
+OSC runs at 1 kHz in each 1 ms physics step. The episode ends on harvest (the hand's tool
+point within ``harvest_radius_m`` of the fruit's centre), on a collision of the robot with
+a branch, a leaf, the floor or itself, or after 10 s.
+
+Observation, 23 numbers: sin q (7), cos q (7), qdot (7) [rad/s], the distance from the tool
+point to the fruit [m], and the angle [rad] between the hand's pointing axis and the line
+from the tool point to the fruit. The paper (eq. 5) lists exactly these and counts 22; we
+keep every listed quantity, so 23 (``observation_size``).
+
+Action, in [-1, 1]: ``[x_desired (3), tau_null (7)]``; with ``null_space=False`` only
+``x_desired`` (the paper's "OSC + RL without tau_null"). ``x_desired`` is the OSC target
+relative to the fruit: ``fruit + a[:3] * target_offset_m``, so the agent, which sees the
+fruit only through distance and angle, plans waypoints around it; ``a = 0`` is the OSC
+baseline straight to the fruit. ``tau_null = a[3:] * tau_null_scale_nm``.
+
+Reward per agent step, eq. 7 with raw terms logged in ``metrics``::
+
+    r = -k_t * time_s - k_e * energy_j - r_c * collision + r_s * success
+
+time_s: seconds of this step before the episode ended; energy_j: the mechanical energy the
+motors spend, sum_n |tau_n qdot_n| integrated over the 1 ms steps. Eq. 7 writes the power
+without the absolute value; we count negative work as no gain (the FR3's drives do not
+recuperate), so that lowering the arm is not rewarded, which also matches the magnitude of
+the paper's energies. collision and success: 1 in the step where they happen. The defaults (k_t 0.3 /s, k_e 0.034 /J, r_c 4.7,
+r_s 2.3) are the constants that the paper's Table I pins down (DESIGN.md §3.1).
+"""
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+from flax import struct
+from mujoco import mjx
+
+from mjx_harvest.envs import harvest_scene as scene
+from mjx_harvest import control, registry
+from mjx_harvest.config import TaskConfig, require
+from mjx_harvest.env import Env, State
+
+# FR3 "ready" posture (rad), hand pointing down in front of the base.
+HOME_QPOS = (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785)
+NUM_JOINTS = 7
+START_CLEARANCE_M = 0.03
+MAX_LAYOUT_TRIES = 16
+
+
+@dataclasses.dataclass(frozen=True)
+class HarvestConfig(TaskConfig):
+    """Static settings and the default traced parameters of the harvest task."""
+
+    control_dt_s: float = 0.5
+    episode_s: float = 10.0
+    null_space: bool = True
+    coriolis: bool = False
+    n_branches: int = 3
+    n_leaves: int = 4
+    fruit_low_m: tuple = (0.4, -0.3, 0.2)
+    fruit_high_m: tuple = (0.7, 0.3, 0.6)
+    branch_gap_m: tuple = (0.1, 0.2)
+    leaf_gap_m: tuple = (0.12, 0.2)
+    init_noise_rad: float = 0.05
+    # Traced parameters (HarvestParams), defaults:
+    k_t: float = 0.3
+    k_e: float = 0.034
+    r_c: float = 4.7
+    r_s: float = 2.3
+    kp: float = 25.0
+    kd: float = 10.0
+    target_offset_m: float = 0.25
+    tau_null_scale_nm: tuple = (10.0, 10.0, 10.0, 10.0, 2.0, 2.0, 2.0)
+    harvest_radius_m: float = 0.04
+
+    def check(self) -> None:
+        require(self.control_dt_s >= 0.001, "control_dt_s", ">= 0.001 s (one physics step)", self.control_dt_s)
+        require(self.episode_s >= self.control_dt_s, "episode_s", f">= control_dt_s ({self.control_dt_s})", self.episode_s)
+        require(self.n_branches >= 1, "n_branches", ">= 1 (branch 0 is the fruit's stem)", self.n_branches)
+        require(self.n_leaves >= 0, "n_leaves", ">= 0", self.n_leaves)
+        for name in ("k_t", "k_e", "r_c", "r_s", "kp", "kd", "target_offset_m", "init_noise_rad"):
+            require(getattr(self, name) >= 0, name, ">= 0", getattr(self, name))
+        require(self.harvest_radius_m > 0, "harvest_radius_m", "> 0 m", self.harvest_radius_m)
+        ok = all(lo <= hi for lo, hi in zip(self.fruit_low_m, self.fruit_high_m))
+        require(ok, "fruit_low_m", f"<= fruit_high_m {self.fruit_high_m} per axis", self.fruit_low_m)
+        for name in ("branch_gap_m", "leaf_gap_m"):
+            lo, hi = getattr(self, name)
+            require(0 < lo <= hi, name, "(low, high) with 0 < low <= high", getattr(self, name))
+
+
+@struct.dataclass
+class HarvestParams:
+    """Traced parameters: reward weights, OSC gains (1/s^2, 1/s) and action scales."""
+
+    k_t: jax.Array
+    k_e: jax.Array
+    r_c: jax.Array
+    r_s: jax.Array
+    kp: jax.Array
+    kd: jax.Array
+    target_offset_m: jax.Array
+    tau_null_scale_nm: jax.Array
+    harvest_radius_m: jax.Array
+
+
+def default_config() -> HarvestConfig:
+    """The harvest task's defaults (a new object each call)."""
+    return HarvestConfig()
+
+
+class HarvestEnv(Env):
+    """FR3 fruit harvesting with OSC in the loop; see the module docstring."""
+
+    def __init__(self, config: HarvestConfig):
+        super().__init__(config)
+        self.mj_model = scene.build_model(config.n_branches, config.n_leaves)
+        self.model = mjx.put_model(self.mj_model)
+        self.physics_dt_s = float(self.mj_model.opt.timestep)
+        self.substeps = int(round(config.control_dt_s / self.physics_dt_s))
+        self._episode_steps = int(round(config.episode_s / config.control_dt_s))
+        self.tcp_site = mujoco.mj_name2id(self.mj_model, mujoco.mjtObj.mjOBJ_SITE, scene.TCP_SITE)
+        self.torque_limit_nm = np.asarray(self.mj_model.actuator_ctrlrange[:, 1])
+        self.home_qpos = np.asarray(HOME_QPOS)
+
+    def default_params(self) -> HarvestParams:
+        c = self.config
+        names = [f.name for f in dataclasses.fields(HarvestParams)]
+        return HarvestParams(**{n: jnp.asarray(getattr(c, n), jnp.float32) for n in names})
+
+    @property
+    def observation_size(self) -> int:
+        return 3 * NUM_JOINTS + 2
+
+    @property
+    def action_size(self) -> int:
+        return 3 + NUM_JOINTS if self.config.null_space else 3
+
+    @property
+    def episode_length(self) -> int:
+        return self._episode_steps
+
+    def reset(self, key: jax.Array, params: HarvestParams | None = None) -> State:
+        params = self.default_params() if params is None else params
+        c = self.config
+        key, k_layout, k_q = jax.random.split(key, 3)
+        noise = jax.random.uniform(k_q, (NUM_JOINTS,), minval=-c.init_noise_rad, maxval=c.init_noise_rad)
+        blank = mjx.make_data(self.model).replace(qpos=jnp.asarray(self.home_qpos, jnp.float32) + noise)
+        layout, data = self._clear_layout(k_layout, blank)
+        zero = jnp.zeros(())
+        info = {"key": key, "fruit_pos": layout.fruit_pos, "steps": jnp.zeros((), jnp.int32),
+                "truncated": zero}
+        metrics = {"time_s": zero, "energy_j": zero, "collision": zero, "success": zero,
+                   "nan_action": zero}
+        return State(data=data, obs=self._observe(data, layout.fruit_pos), reward=zero,
+                     done=zero, metrics=metrics, info=info, params=params)
+
+    def _place(self, key: jax.Array, blank: mjx.Data):
+        c = self.config
+        layout = scene.sample_layout(
+            key, jnp.asarray(c.fruit_low_m), jnp.asarray(c.fruit_high_m),
+            c.n_branches, c.n_leaves, c.branch_gap_m, c.leaf_gap_m,
+        )
+        data = blank.replace(mocap_pos=layout.mocap_pos, mocap_quat=layout.mocap_quat)
+        return layout, mjx.forward(self.model, data)
+
+    def _clear_layout(self, key: jax.Array, blank: mjx.Data):
+        """A layout whose obstacles keep ``START_CLEARANCE_M`` from the robot at its start.
+
+        Draws up to ``MAX_LAYOUT_TRIES`` layouts and keeps the first clear one (the last
+        one if none is, which then shows as an early collision).
+        """
+
+        def clear(data):
+            return jnp.min(data._impl.contact.dist) > START_CLEARANCE_M
+
+        def cond(carry):
+            tries, _, _, data = carry
+            return (tries < MAX_LAYOUT_TRIES) & ~clear(data)
+
+        def body(carry):
+            tries, key, _, _ = carry
+            key, sub = jax.random.split(key)
+            return (tries + 1, key, *self._place(sub, blank))
+
+        key, sub = jax.random.split(key)
+        first = (jnp.ones((), jnp.int32), key, *self._place(sub, blank))
+        _, _, layout, data = jax.lax.while_loop(cond, body, first)
+        return layout, data
+
+    def _observe(self, data: mjx.Data, fruit_pos: jax.Array) -> jax.Array:
+        q, qd = data.qpos[:NUM_JOINTS], data.qvel[:NUM_JOINTS]
+        tcp = data.site_xpos[self.tcp_site]
+        to_fruit = fruit_pos - tcp
+        pointing = data.site_xmat[self.tcp_site].reshape(3, 3)[:, 2]
+        angle = jnp.arctan2(jnp.linalg.norm(jnp.cross(pointing, to_fruit)), pointing @ to_fruit)
+        return jnp.concatenate([jnp.sin(q), jnp.cos(q), qd, jnp.linalg.norm(to_fruit)[None], angle[None]])
+
+    def osc_targets(self, action: jax.Array, fruit_pos: jax.Array, params: HarvestParams):
+        """OSC target x_des [3] (m) and null-space torques [nv] (N m) from ``action``."""
+        x_des = fruit_pos + action[:3] * params.target_offset_m
+        if self.config.null_space:
+            tau_null = action[3:] * params.tau_null_scale_nm
+        else:
+            tau_null = jnp.zeros(NUM_JOINTS)
+        return x_des, tau_null
+
+    def _physics_step(self, data, x_des, tau_null, params):
+        """One 1 ms step: OSC torques, clipped to the FR3's limits, then ``mjx.step``."""
+        tau = control.osc_torque(self.model, data, self.tcp_site, x_des, tau_null, params.kp, params.kd,
+                                 coriolis=self.config.coriolis)
+        tau = jnp.clip(tau, -self.torque_limit_nm, self.torque_limit_nm)
+        data = mjx.step(self.model, data.replace(ctrl=tau))
+        return data, tau
+
+    def step(self, state: State, action: jax.Array) -> State:
+        nan_action = jnp.any(jnp.isnan(action))
+        action = jnp.clip(jnp.where(nan_action, 0.0, action), -1.0, 1.0)
+        params, fruit = state.params, state.info["fruit_pos"]
+        x_des, tau_null = self.osc_targets(action, fruit, params)
+        dt = self.physics_dt_s
+
+        def substep(carry, _):
+            data, time_s, energy_j, success, collision = carry
+            live = (success + collision) == 0
+            data, tau = self._physics_step(data, x_des, tau_null, params)
+            reached = jnp.linalg.norm(data.site_xpos[self.tcp_site] - fruit) < params.harvest_radius_m
+            touching = jnp.any(data._impl.contact.dist < 0)
+            return (
+                data,
+                time_s + live * dt,
+                energy_j + live * dt * jnp.sum(jnp.abs(tau * data.qvel[:NUM_JOINTS])),
+                jnp.maximum(success, live * reached),
+                jnp.maximum(collision, live * touching * (1 - reached)),
+            ), None
+
+        zero = jnp.zeros(())
+        carry = (state.data, zero, zero, zero, zero)
+        (data, time_s, energy_j, success, collision), _ = jax.lax.scan(substep, carry, None, self.substeps)
+        steps = state.info["steps"] + 1
+        truncated = ((steps >= self._episode_steps) & (success + collision == 0)).astype(jnp.float32)
+        reward = (-params.k_t * time_s - params.k_e * energy_j - params.r_c * collision + params.r_s * success)
+        metrics = {"time_s": time_s, "energy_j": energy_j, "collision": collision, "success": success,
+                   "nan_action": nan_action.astype(jnp.float32)}
+        info = {**state.info, "steps": steps, "truncated": truncated}
+        done = jnp.maximum(jnp.maximum(success, collision), truncated)
+        return state.replace(data=data, obs=self._observe(data, fruit), reward=reward, done=done,
+                             metrics=metrics, info=info)
+
+
+registry.register("harvest", HarvestEnv, default_config)

@@ -1,0 +1,54 @@
+"""Frozen task configs with checked overrides.
+
+A task's config is a frozen dataclass of static settings and of the default values of its
+traced parameters. ``config.validated(**overrides)`` returns a copy with the overrides
+applied and checked: a value of the wrong type or out of its range raises ValueError naming
+the field and what it accepts.
+"""
+
+import dataclasses
+from typing import Any, Self
+
+
+class ConfigError(ValueError):
+    """A config field got a value it does not accept."""
+
+
+def require(ok: bool, field: str, allowed: str, value: Any) -> None:
+    """Raises ConfigError ``field must be <allowed>, got <value>`` unless ``ok``."""
+    if not ok:
+        raise ConfigError(f"config field {field!r} must be {allowed}, got {value!r}")
+
+
+def _check_type(field: str, default: Any, value: Any) -> None:
+    if isinstance(default, bool):
+        require(isinstance(value, bool), field, "a bool", value)
+    elif isinstance(default, int):
+        require(isinstance(value, int) and not isinstance(value, bool), field, "an int", value)
+    elif isinstance(default, float):
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+        require(ok, field, "a number", value)
+    elif isinstance(default, tuple):
+        ok = isinstance(value, (tuple, list)) and len(value) == len(default)
+        require(ok, field, f"a sequence of {len(default)} numbers", value)
+
+
+@dataclasses.dataclass(frozen=True)
+class TaskConfig:
+    """Base of task configs: override checking; subclasses add ``check`` for ranges."""
+
+    def validated(self, **overrides: Any) -> Self:
+        """A copy with ``overrides`` applied, type- and range-checked."""
+        for name, value in overrides.items():
+            _check_type(name, getattr(self, name), value)
+        fixed = {
+            k: (float(v) if isinstance(getattr(self, k), float) else v)
+            for k, v in overrides.items()
+        }
+        fixed = {k: (tuple(v) if isinstance(v, list) else v) for k, v in fixed.items()}
+        config = dataclasses.replace(self, **fixed)
+        config.check()
+        return config
+
+    def check(self) -> None:
+        """Raises ConfigError for a value out of range (none by default)."""

@@ -1,0 +1,82 @@
+"""The env API shared by every task.
+
+An env is built once on the host (MJCF parsed, ids resolved to numpy) and then offers two
+pure functions, ``reset(key, params) -> State`` and ``step(state, action) -> State``, that
+never mutate the env and can be ``jit``ted and ``vmap``ped by the caller. What is static
+(shapes, counts, episode lengths) lives in a frozen config; what one may sweep or randomise
+(reward weights, gains) lives in ``State.params`` as traced arrays, so a sweep is a ``vmap``
+over ``reset``'s ``params``.
+
+Multi-agent tasks keep a leading agent axis: ``obs`` is ``[agents, obs]``, ``reward``
+``[agents]`` and actions ``[agents, act]``; single-agent tasks have ``num_agents == 1`` and
+drop the axis.
+"""
+
+import abc
+from typing import Any
+
+import jax
+from flax import struct
+from mujoco import mjx
+
+
+@struct.dataclass
+class State:
+    """One env's state after ``reset`` or ``step``.
+
+    Attributes:
+      data: MJX physics data.
+      obs: [obs] (or [agents, obs]) observation.
+      reward: [] (or [agents]) reward of the last step.
+      done: [] float, 1.0 when the episode has ended (termination or time limit).
+      metrics: named [] arrays of the last step, every raw reward term among them.
+      info: task bookkeeping (PRNG key, step count, target positions, ...).
+      params: traced task parameters (reward weights, gains) the episode runs with.
+    """
+
+    data: mjx.Data
+    obs: jax.Array
+    reward: jax.Array
+    done: jax.Array
+    metrics: dict[str, jax.Array]
+    info: dict[str, Any]
+    params: Any
+
+
+class Env(abc.ABC):
+    """Base of every task: a frozen ``config`` and the pure ``reset`` / ``step`` pair."""
+
+    def __init__(self, config: Any):
+        self.config = config
+
+    @abc.abstractmethod
+    def default_params(self) -> Any:
+        """The traced parameters an episode runs with when ``reset`` is given none."""
+
+    @abc.abstractmethod
+    def reset(self, key: jax.Array, params: Any = None) -> State:
+        """A fresh episode from PRNG ``key`` (params default to ``default_params()``)."""
+
+    @abc.abstractmethod
+    def step(self, state: State, action: jax.Array) -> State:
+        """Applies ``action`` ([act] in [-1, 1], or [agents, act]) for one agent period."""
+
+    @property
+    @abc.abstractmethod
+    def observation_size(self) -> int:
+        """Length of one agent's observation vector."""
+
+    @property
+    @abc.abstractmethod
+    def action_size(self) -> int:
+        """Length of one agent's action vector."""
+
+    @property
+    def num_agents(self) -> int:
+        """Number of agents; 1 means no agent axis."""
+        return 1
+
+    @property
+    @abc.abstractmethod
+    def episode_length(self) -> int:
+        """Most agent steps in an episode."""

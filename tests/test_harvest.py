@@ -1,0 +1,158 @@
+"""The harvest task: observation, reward terms, termination, layouts and parameters."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import mjx_harvest
+from mjx_harvest.envs import harvest_scene
+from mjx_harvest.envs.harvest import START_CLEARANCE_M
+from mjx_harvest.wrappers import Batched
+
+
+def test_sizes(harvest_env):
+    assert harvest_env.observation_size == 23
+    assert harvest_env.action_size == 10
+    assert harvest_env.substeps == 20  # 0.02 s agent period over 1 ms physics steps
+    assert harvest_env.episode_length == 10
+    no_null = mjx_harvest.make("harvest", null_space=False)
+    assert no_null.action_size == 3 and no_null.episode_length == 20 and no_null.substeps == 500
+
+
+def test_observation_matches_state(harvest_env, harvest_fns):
+    reset, _ = harvest_fns
+    state = reset(jax.random.PRNGKey(0))
+    d = state.data
+    q, qd, obs = np.asarray(d.qpos[:7]), np.asarray(d.qvel[:7]), np.asarray(state.obs)
+    np.testing.assert_allclose(obs[:7], np.sin(q), atol=1e-6)
+    np.testing.assert_allclose(obs[7:14], np.cos(q), atol=1e-6)
+    np.testing.assert_allclose(obs[14:21], qd, atol=1e-6)
+    tcp = np.asarray(d.site_xpos[harvest_env.tcp_site])
+    to_fruit = np.asarray(state.info["fruit_pos"]) - tcp
+    np.testing.assert_allclose(obs[21], np.linalg.norm(to_fruit), rtol=1e-5)
+    pointing = np.asarray(d.site_xmat[harvest_env.tcp_site]).reshape(3, 3)[:, 2]
+    cos_angle = pointing @ to_fruit / np.linalg.norm(to_fruit)
+    np.testing.assert_allclose(obs[22], np.arccos(cos_angle), atol=1e-4)
+
+
+def test_reward_is_weighted_sum_of_logged_terms(harvest_env, harvest_fns):
+    reset, step = harvest_fns
+    state = reset(jax.random.PRNGKey(1))
+    p = state.params
+    for i in range(3):
+        state = step(state, jax.random.uniform(jax.random.PRNGKey(i), (10,), minval=-1, maxval=1))
+        m = state.metrics
+        expected = -p.k_t * m["time_s"] - p.k_e * m["energy_j"] - p.r_c * m["collision"] + p.r_s * m["success"]
+        np.testing.assert_allclose(state.reward, expected, rtol=1e-6)
+
+
+def test_energy_and_time_match_a_python_loop(harvest_env, harvest_fns):
+    """The scan's energy (sum |tau qdot| dt, J) equals a plain loop over the 1 ms steps."""
+    reset, step = harvest_fns
+    state = reset(jax.random.PRNGKey(2))
+    action = jnp.full((10,), 0.3)
+    after = step(state, action)
+    x_des, tau_null = harvest_env.osc_targets(action, state.info["fruit_pos"], state.params)
+    physics_step = jax.jit(harvest_env._physics_step)
+    data, energy_j = state.data, 0.0
+    for _ in range(harvest_env.substeps):
+        data, tau = physics_step(data, x_des, tau_null, state.params)
+        energy_j += 0.001 * float(np.sum(np.abs(np.asarray(tau) * np.asarray(data.qvel[:7]))))
+    assert float(after.metrics["collision"]) == 0 and float(after.metrics["success"]) == 0
+    np.testing.assert_allclose(float(after.metrics["energy_j"]), energy_j, rtol=1e-4)
+    np.testing.assert_allclose(float(after.metrics["time_s"]), harvest_env.substeps * 0.001, rtol=1e-5)
+    np.testing.assert_allclose(after.data.qpos, data.qpos, atol=1e-5)
+
+
+def _with_fruit_at(state, env, pos):
+    mocap = state.data.mocap_pos.at[0].set(pos)
+    return state.replace(data=state.data.replace(mocap_pos=mocap), info={**state.info, "fruit_pos": pos})
+
+
+def test_harvest_ends_the_episode_with_the_success_reward(harvest_env, harvest_fns):
+    reset, step = harvest_fns
+    state = reset(jax.random.PRNGKey(3))
+    state = _with_fruit_at(state, harvest_env, state.data.site_xpos[harvest_env.tcp_site])
+    after = step(state, jnp.zeros(10))
+    assert float(after.metrics["success"]) == 1 and float(after.done) == 1
+    # Harvested in the first 1 ms step: reward = r_s - k_t * 0.001 s - k_e * energy.
+    expected = 2.3 - 0.3 * 0.001 - 0.034 * float(after.metrics["energy_j"])
+    np.testing.assert_allclose(float(after.reward), expected, rtol=1e-5)
+    np.testing.assert_allclose(float(after.metrics["time_s"]), 0.001, rtol=1e-5)
+
+
+def test_collision_ends_the_episode_with_the_penalty(harvest_env, harvest_fns):
+    reset, step = harvest_fns
+    state = reset(jax.random.PRNGKey(4))
+    hand = state.data.site_xpos[harvest_env.tcp_site]
+    leaf = 1 + harvest_env.config.n_branches  # first leaf's mocap row
+    mocap = state.data.mocap_pos.at[leaf].set(hand + jnp.array([0.0, 0.0, 0.07]))  # in the palm
+    after = step(state.replace(data=state.data.replace(mocap_pos=mocap)), jnp.zeros(10))
+    assert float(after.metrics["collision"]) == 1 and float(after.done) == 1
+    assert float(after.metrics["success"]) == 0
+    assert float(after.reward) < -4.7 + 1e-3
+
+
+def test_layouts_leave_the_start_pose_clear(harvest_env):
+    states = jax.jit(Batched(harvest_env, 16).reset)(jax.random.PRNGKey(5))
+    min_dist = np.asarray(states.data._impl.contact.dist).min(axis=1)
+    assert (min_dist > START_CLEARANCE_M).all()
+    fruit = np.asarray(states.info["fruit_pos"])
+    lo, hi = np.array(harvest_env.config.fruit_low_m), np.array(harvest_env.config.fruit_high_m)
+    assert ((fruit >= lo) & (fruit <= hi)).all()
+    assert np.unique(fruit[:, 0]).size == 16  # a new layout per episode
+
+
+def test_nan_action_is_replaced_and_counted(harvest_env, harvest_fns):
+    reset, step = harvest_fns
+    state = reset(jax.random.PRNGKey(6))
+    bad = step(state, jnp.full((10,), jnp.nan))
+    zero = step(state, jnp.zeros(10))
+    assert float(bad.metrics["nan_action"]) == 1 and float(zero.metrics["nan_action"]) == 0
+    np.testing.assert_array_equal(bad.obs, zero.obs)
+
+
+def test_params_sweep_is_a_vmap(harvest_env):
+    """Gains are traced: a batch of envs with different kp runs in one program."""
+    base = harvest_env.default_params()
+    kps = jnp.array([0.0, 25.0, 200.0])
+    params = jax.tree.map(lambda x: jnp.broadcast_to(x, (3, *x.shape)), base).replace(kp=kps, kd=2 * jnp.sqrt(kps))
+    env = Batched(harvest_env, 3, batched_params=True)
+    state = jax.jit(env.reset)(jax.random.PRNGKey(0), params)
+    # The same layout for all three, so only the gains differ.
+    state = state.replace(data=jax.tree.map(lambda x: jnp.broadcast_to(x[0], x.shape), state.data),
+                          info=jax.tree.map(lambda x: jnp.broadcast_to(x[0], x.shape), state.info))
+    after = jax.jit(env.step)(state, jnp.zeros((3, 10)))
+    moved = np.linalg.norm(np.asarray(after.data.qpos - state.data.qpos), axis=1)
+    assert moved[0] < moved[1] < moved[2]
+
+
+def test_quat_z_to_turns_z_onto_the_direction():
+    for v in ([0.3, -0.2, 0.9], [1.0, 0.0, 0.0], [0.1, 0.5, -0.4]):
+        q = np.asarray(harvest_scene.quat_z_to(jnp.array(v)))
+        w, x, y, z = q
+        # Third column of the rotation matrix of q: the image of the z axis.
+        z_image = np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
+        u = np.array(v) / np.linalg.norm(v)
+        assert abs(abs(z_image @ u) - 1) < 1e-6
+
+
+@pytest.mark.parametrize(
+    "overrides, message",
+    [
+        (dict(n_branches=0), "n_branches"),
+        (dict(kp=-1.0), "kp"),
+        (dict(null_space=1), "null_space"),
+        (dict(fruit_low_m=(0.9, 0.0, 0.0)), "fruit_low_m"),
+        (dict(bogus=1), "valid fields"),
+    ],
+)
+def test_bad_config_names_the_field(overrides, message):
+    with pytest.raises(ValueError, match=message):
+        mjx_harvest.make("harvest", **overrides)
+
+
+def test_unknown_task_lists_the_registered_ones():
+    with pytest.raises(ValueError, match="registered tasks: harvest"):
+        mjx_harvest.make("harvset")
