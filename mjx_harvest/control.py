@@ -17,6 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 from mujoco import mjx
+from mujoco.mjx._src.smooth import solve_m  # M^-1 x from the factor that forward computed
 
 # Tikhonov damping of J M^-1 J^T [m^2 / (kg m^2)] so that Lambda stays finite at
 # singularities; away from them it changes Lambda by about 1e-6 relative.
@@ -60,11 +61,21 @@ def gravity_torque(m: mjx.Model, d: mjx.Data) -> jax.Array:
     return -generalized
 
 
-def task_space_inertia(jac: jax.Array, mass_chol: jax.Array, damping: float) -> tuple:
-    """Lambda [3, 3] (kg) and M^-1 J^T [nv, 3] from J [3, nv] and the Cholesky factor of M."""
-    minv_jt = jax.scipy.linalg.cho_solve((mass_chol, True), jac.T)
-    lambda_inv = jac @ minv_jt + damping * jnp.eye(jac.shape[0], dtype=jac.dtype)
-    return jnp.linalg.inv(lambda_inv), minv_jt
+def inverse_3x3(a: jax.Array) -> jax.Array:
+    """Inverse of a [3, 3] matrix by its adjugate: a few products, no LU under ``vmap``."""
+    cols = (jnp.cross(a[1], a[2]), jnp.cross(a[2], a[0]), jnp.cross(a[0], a[1]))
+    adjugate = jnp.stack(cols, axis=1)
+    return adjugate / (a[0] @ cols[0])
+
+
+def task_space_inertia(m: mjx.Model, d: mjx.Data, jac: jax.Array, damping: float) -> tuple:
+    """Lambda [3, 3] (kg) and M^-1 J^T [nv, 3] for the translational Jacobian J [3, nv].
+
+    M^-1 reuses the factorisation of M that the forward pass left in ``d``.
+    """
+    minv_jt = jax.vmap(lambda col: solve_m(m, d, col), in_axes=1, out_axes=1)(jac.T)
+    lambda_inv = jac @ minv_jt + damping * jnp.eye(3, dtype=jac.dtype)
+    return inverse_3x3(lambda_inv), minv_jt
 
 
 def osc_torque(
@@ -92,8 +103,7 @@ def osc_torque(
       damping: Tikhonov damping of J M^-1 J^T that keeps Lambda finite at singularities.
     """
     jac = site_jacobian(m, d, site_id)
-    mass_chol = jnp.linalg.cholesky(mjx.full_m(m, d))
-    lam, minv_jt = task_space_inertia(jac, mass_chol, damping)
+    lam, minv_jt = task_space_inertia(m, d, jac, damping)
     xdd_ref = kp * (x_des - d.site_xpos[site_id]) - kd * (jac @ d.qvel)
     tau_task = jac.T @ (lam @ xdd_ref)
     jbar_t_tau = lam @ (minv_jt.T @ tau_null)  # Jbar^T tau_null, [3]

@@ -2,6 +2,7 @@
 
 import datetime
 import json
+import os
 import shlex
 import subprocess
 import sys
@@ -18,7 +19,12 @@ def device_name() -> str:
 
 
 def git_commit() -> str:
-    """The checkout's commit (with '-dirty' when it has uncommitted changes), or 'unknown'."""
+    """The checkout's commit (with '-dirty' when it has uncommitted changes), or 'unknown'.
+
+    ``MJX_HARVEST_COMMIT`` names it where the code runs from a copy without ``.git``.
+    """
+    if os.environ.get("MJX_HARVEST_COMMIT"):
+        return os.environ["MJX_HARVEST_COMMIT"]
     root = Path(__file__).resolve().parents[1]
     try:
         commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, check=True)

@@ -1,0 +1,93 @@
+"""Harvest env physics throughput against raw ``mjx.step`` of the same model.
+
+For each batch size: one compiled program runs one agent step of the env (500 physics
+steps, each with the OSC, torque clipping, contact check and energy), another runs 500 raw
+``mjx.step`` calls of the same model with the torques held at g(q0). Both are timed after
+warm-up (median of ``--repeats``); compile times are measured separately. Prints a table and
+writes ``benchmarks/results/harvest_speed.json`` after every batch size, so a run cut short
+keeps what it measured.
+
+    python benchmarks/harvest_speed.py --batches 1024 4096 16384 65536
+"""
+
+import statistics
+import time
+from pathlib import Path
+
+import mjx_harvest  # noqa: F401  (sets the XLA flags before jax starts)
+import jax
+import jax.numpy as jnp
+import tyro
+from mujoco import mjx
+from rich.console import Console
+from rich.table import Table
+
+from mjx_harvest.control import gravity_torque
+from mjx_harvest.provenance import provenance, write_json
+from mjx_harvest.wrappers import Batched
+
+
+def _timed(fn, *args, repeats: int) -> tuple[float, float]:
+    """(compile seconds, median run seconds) of ``jax.jit(fn)(*args)``."""
+    start = time.perf_counter()
+    compiled = jax.jit(fn).lower(*args).compile()
+    compile_s = time.perf_counter() - start
+    jax.block_until_ready(compiled(*args))  # warm-up
+    runs = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        jax.block_until_ready(compiled(*args))
+        runs.append(time.perf_counter() - start)
+    return compile_s, statistics.median(runs)
+
+
+def measure(batch: int, repeats: int) -> dict:
+    """One row: raw and env physics steps per second at ``batch`` envs."""
+    env = mjx_harvest.make("harvest")
+    batched = Batched(env, batch)
+    state = jax.jit(batched.reset)(jax.random.PRNGKey(0))
+    action = jnp.zeros((batch, env.action_size))
+    n = env.substeps
+    model = env.model
+
+    def raw(data):
+        ctrl = jax.vmap(gravity_torque, in_axes=(None, 0))(model, data)
+        step = jax.vmap(mjx.step, in_axes=(None, 0))
+
+        def body(d, _):
+            return step(model, d.replace(ctrl=ctrl)), None
+
+        return jax.lax.scan(body, data, None, n)[0]
+
+    raw_compile_s, raw_s = _timed(raw, state.data, repeats=repeats)
+    env_compile_s, env_s = _timed(batched.step, state, action, repeats=repeats)
+    return {
+        "batch": batch,
+        "raw_mjx_steps_per_s": batch * n / raw_s,
+        "env_physics_steps_per_s": batch * n / env_s,
+        "env_over_raw": raw_s / env_s,
+        "compile_s": env_compile_s,
+        "raw_compile_s": raw_compile_s,
+    }
+
+
+def main(batches: tuple[int, ...] = (1024, 4096, 16384, 65536), repeats: int = 3,
+         out: Path = Path("benchmarks/results/harvest_speed.json")) -> None:
+    """Measures every batch size in ``batches`` and writes the JSON after each."""
+    console = Console()
+    rows = []
+    for batch in batches:
+        rows.append(measure(batch, repeats))
+        console.print(rows[-1])
+        write_json(out, {**provenance(), "physics_steps_per_call": 500, "rows": rows})
+    table = Table(title=f"harvest physics steps/s ({provenance()['device']})")
+    for col in ("batch", "raw mjx.step/s", "env step/s", "env/raw", "compile s"):
+        table.add_column(col, justify="right")
+    for r in rows:
+        table.add_row(str(r["batch"]), f"{r['raw_mjx_steps_per_s']:,.0f}", f"{r['env_physics_steps_per_s']:,.0f}",
+                      f"{r['env_over_raw']:.0%}", f"{r['compile_s']:.1f}")
+    console.print(table)
+
+
+if __name__ == "__main__":
+    tyro.cli(main)
