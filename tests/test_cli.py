@@ -1,0 +1,55 @@
+"""The command line: the results JSON it writes and its errors for bad input."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from mjx_harvest import cli
+from mjx_harvest.overrides import parse_overrides
+
+FAST = ("control_dt_s=0.02", "episode_s=0.2")
+
+
+def test_eval_writes_the_results_table(tmp_path):
+    out = tmp_path / "harvest_table.json"
+    out.write_text(json.dumps({"rows": {"osc_rl": {"score": 1.0}}}))  # a row of another method stays
+    cli.evaluate("harvest", policy=("osc", "gravity"), episodes=4, override=FAST, out=out)
+    result = json.loads(out.read_text())
+    for key in ("device", "date", "commit", "command", "episodes", "rows"):
+        assert key in result
+    assert result["episodes"] == 4 and set(result["rows"]) == {"osc", "gravity", "osc_rl"}
+    gravity = result["rows"]["gravity"]
+    # tau = g(q) holds the arm: no harvest, no collision, the whole 0.2 s, score -k_t * 0.2 s.
+    assert gravity["success_rate"] == 0 and gravity["collision_rate"] == 0
+    assert gravity["time_s"] == pytest.approx(0.2, rel=1e-4)
+    assert gravity["score"] == pytest.approx(-0.3 * 0.2 - 0.034 * gravity["energy_j"], rel=1e-4)
+    assert gravity["energy_j"] < 0.05
+    assert result["rows"]["osc"]["energy_j"] > 10 * gravity["energy_j"]
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        (dict(task="harvest", policy=("sac",)), "choose from osc, gravity"),
+        (dict(task="harvset"), "tasks with baselines: harvest"),
+        (dict(task="harvest", episodes=0), "--episodes must be >= 1"),
+        (dict(task="harvest", override=("kp",)), "key=value"),
+    ],
+)
+def test_eval_rejects_bad_input(kwargs, message):
+    with pytest.raises((SystemExit, ValueError), match=message):
+        cli.evaluate(**kwargs)
+
+
+def test_overrides_parse_literals():
+    parsed = parse_overrides(("kp=50", "null_space=false", "fruit_low_m=(0.3,-0.2,0.3)", "name=abc"))
+    assert parsed == {"kp": 50, "null_space": False, "fruit_low_m": (0.3, -0.2, 0.3), "name": "abc"}
+
+
+def test_console_script_reports_a_bad_override_without_a_traceback():
+    run = subprocess.run([sys.executable, "-m", "mjx_harvest", "eval", "harvest", "--override", "n_branches=0"],
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode != 0
+    assert "n_branches" in run.stderr and "Traceback" not in run.stderr
