@@ -17,7 +17,6 @@ from typing import Any
 
 import jax
 from flax import struct
-from mujoco import mjx
 
 
 @struct.dataclass
@@ -25,7 +24,7 @@ class State:
     """One env's state after ``reset`` or ``step``.
 
     Attributes:
-      data: MJX physics data.
+      data: physics state (``mjx.Data`` for MJX tasks).
       obs: [obs] (or [agents, obs]) observation.
       reward: [] (or [agents]) reward of the last step.
       done: [] float, 1.0 when the episode has ended (termination or time limit).
@@ -34,7 +33,7 @@ class State:
       params: traced task parameters (reward weights, gains) the episode runs with.
     """
 
-    data: mjx.Data
+    data: Any
     obs: jax.Array
     reward: jax.Array
     done: jax.Array
