@@ -35,13 +35,23 @@ def git_commit() -> str:
     return commit.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
 
 
+def command_line() -> str:
+    """This process's command as a person would type it."""
+    program = Path(sys.argv[0]).name
+    if program == "__main__.py":
+        program = f"python -m {Path(sys.argv[0]).parent.name}"
+    elif program.endswith(".py"):
+        program = f"python {sys.argv[0]}"
+    return " ".join([program, *(shlex.quote(a) for a in sys.argv[1:])])
+
+
 def provenance() -> dict[str, str]:
     """``{"device", "date", "commit", "command"}`` of this process."""
     return {
         "device": device_name(),
         "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "commit": git_commit(),
-        "command": " ".join(shlex.quote(a) for a in [Path(sys.argv[0]).name, *sys.argv[1:]]),
+        "command": command_line(),
     }
 
 
