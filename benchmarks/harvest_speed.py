@@ -2,7 +2,9 @@
 
 For each batch size: one compiled program runs one agent step of the env (500 physics
 steps, each with the OSC, torque clipping, contact check and energy), another runs 500 raw
-``mjx.step`` calls of the same model with the torques held at g(q0). Both are timed after
+``mjx.step`` calls of the same model with the torques held at g(q0), and a third 500
+steps of OSC + ``mjx.step`` alone (no contact check, energy or termination bookkeeping),
+which splits the env's overhead into the controller's share and the rest. Both are timed after
 warm-up (median of ``--repeats``); compile times are measured separately. Prints a table and
 writes ``benchmarks/results/harvest_speed.json`` after every batch size, so a run cut short
 keeps what it measured.
@@ -59,12 +61,23 @@ def measure(batch: int, repeats: int) -> dict:
 
         return jax.lax.scan(body, data, None, n)[0]
 
+    def osc_physics(data):
+        step = jax.vmap(env._physics_step, in_axes=(0, 0, None, None))
+        zero_null = jnp.zeros(env.model.nv)
+
+        def body(d, _):
+            return step(d, state.info["fruit_pos"], zero_null, env.default_params())[0], None
+
+        return jax.lax.scan(body, data, None, n)[0]
+
     raw_compile_s, raw_s = _timed(raw, state.data, repeats=repeats)
+    _, osc_s = _timed(osc_physics, state.data, repeats=repeats)
     env_compile_s, env_s = _timed(batched.step, state, action, repeats=repeats)
     return {
         "batch": batch,
         "raw_mjx_steps_per_s": batch * n / raw_s,
         "env_physics_steps_per_s": batch * n / env_s,
+        "osc_physics_steps_per_s": batch * n / osc_s,
         "env_over_raw": raw_s / env_s,
         "compile_s": env_compile_s,
         "raw_compile_s": raw_compile_s,
@@ -81,10 +94,11 @@ def main(batches: tuple[int, ...] = (1024, 4096, 16384, 65536), repeats: int = 3
         console.print(rows[-1])
         write_json(out, {**provenance(), "physics_steps_per_call": 500, "rows": rows})
     table = Table(title=f"harvest physics steps/s ({provenance()['device']})")
-    for col in ("batch", "raw mjx.step/s", "env step/s", "env/raw", "compile s"):
+    for col in ("batch", "raw mjx.step/s", "OSC+step/s", "env step/s", "env/raw", "compile s"):
         table.add_column(col, justify="right")
     for r in rows:
-        table.add_row(str(r["batch"]), f"{r['raw_mjx_steps_per_s']:,.0f}", f"{r['env_physics_steps_per_s']:,.0f}",
+        table.add_row(str(r["batch"]), f"{r['raw_mjx_steps_per_s']:,.0f}", f"{r['osc_physics_steps_per_s']:,.0f}",
+                      f"{r['env_physics_steps_per_s']:,.0f}",
                       f"{r['env_over_raw']:.0%}", f"{r['compile_s']:.1f}")
     console.print(table)
 
