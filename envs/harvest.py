@@ -83,6 +83,8 @@ class HarvestConfig(TaskConfig):
         for name in ("k_t", "k_e", "r_c", "r_s", "kp", "kd", "target_offset_m", "init_noise_rad"):
             require(getattr(self, name) >= 0, name, ">= 0", getattr(self, name))
         require(self.harvest_radius_m > 0, "harvest_radius_m", "> 0 m", self.harvest_radius_m)
+        for name, size in (("fruit_low_m", 3), ("fruit_high_m", 3), ("tau_null_scale_nm", NUM_JOINTS)):
+            require(len(getattr(self, name)) == size, name, f"{size} numbers", getattr(self, name))
         ok = all(lo <= hi for lo, hi in zip(self.fruit_low_m, self.fruit_high_m))
         require(ok, "fruit_low_m", f"<= fruit_high_m {self.fruit_high_m} per axis", self.fruit_low_m)
         for name in ("branch_gap_m", "leaf_gap_m"):

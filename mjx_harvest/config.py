@@ -29,8 +29,8 @@ def _check_type(field: str, default: Any, value: Any) -> None:
         ok = isinstance(value, (int, float)) and not isinstance(value, bool)
         require(ok, field, "a number", value)
     elif isinstance(default, tuple):
-        ok = isinstance(value, (tuple, list)) and len(value) == len(default)
-        require(ok, field, f"a sequence of {len(default)} numbers", value)
+        ok = isinstance(value, (tuple, list)) and all(isinstance(v, (int, float)) for v in value)
+        require(ok, field, "a sequence of numbers", value)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -39,6 +39,11 @@ class TaskConfig:
 
     def validated(self, **overrides: Any) -> Self:
         """A copy with ``overrides`` applied, type- and range-checked."""
+        fields = {f.name for f in dataclasses.fields(self)}
+        unknown = sorted(set(overrides) - fields)
+        if unknown:
+            raise ConfigError(f"{type(self).__name__} has no field {', '.join(map(repr, unknown))}; "
+                              f"valid fields: {', '.join(sorted(fields))}")
         for name, value in overrides.items():
             _check_type(name, getattr(self, name), value)
         fixed = {

@@ -29,7 +29,8 @@ class State:
       reward: [] (or [agents]) reward of the last step.
       done: [] float, 1.0 when the episode has ended (termination or time limit).
       metrics: named [] arrays of the last step, every raw reward term among them.
-      info: task bookkeeping (PRNG key, step count, target positions, ...).
+      info: task bookkeeping; every env keeps ``key`` (its PRNG key) and ``truncated`` ([]
+        float, 1.0 when the episode ended at its time limit rather than terminating).
       params: traced task parameters (reward weights, gains) the episode runs with.
     """
 

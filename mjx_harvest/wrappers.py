@@ -82,9 +82,10 @@ class EpisodeLimit(Wrapper):
 class AutoReset(Wrapper):
     """Starts a new episode (fresh PRNG key, same params) in the step after one ends.
 
-    The step that ends an episode returns its reward, done and metrics as they are, with the
-    new episode's data and observation; the last observation of the old episode is kept in
-    ``info['final_obs']`` for bootstrapping at time limits. Needs ``info['key']``.
+    The step that ends an episode returns its reward, done, metrics and ``info['truncated']``
+    as they are, with the new episode's data, observation and other info; the last
+    observation of the old episode is kept in ``info['final_obs']`` for bootstrapping at
+    time limits. Needs ``info['key']`` and ``info['truncated']``.
     """
 
     def reset(self, key: jax.Array, params: Any = None) -> State:
@@ -98,7 +99,8 @@ class AutoReset(Wrapper):
         ended = state.done > 0
         pick = lambda new, old: jnp.where(ended, new, old)  # noqa: E731
         old_info = {k: v for k, v in state.info.items() if k != "final_obs"}
-        info = {**jax.tree.map(pick, fresh.info, old_info), "key": key, "final_obs": state.obs}
+        info = {**jax.tree.map(pick, fresh.info, old_info), "key": key, "final_obs": state.obs,
+                "truncated": state.info["truncated"]}
         return state.replace(
             data=jax.tree.map(pick, fresh.data, state.data),
             obs=pick(fresh.obs, state.obs),

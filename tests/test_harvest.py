@@ -145,6 +145,7 @@ def test_quat_z_to_turns_z_onto_the_direction():
         (dict(kp=-1.0), "kp"),
         (dict(null_space=1), "null_space"),
         (dict(fruit_low_m=(0.9, 0.0, 0.0)), "fruit_low_m"),
+        (dict(fruit_low_m=(0.4, 0.0)), "3 numbers"),
         (dict(bogus=1), "valid fields"),
     ],
 )

@@ -67,3 +67,13 @@ def test_batched_splits_keys_and_maps_params():
     assert state.obs.shape == (4, 2) and np.unique(np.asarray(state.obs[:, 1])).size == 4
     after = env.step(state, jnp.ones((4, 1)))
     np.testing.assert_allclose(after.data - state.data, [0.0, 1.0, 2.0, 3.0], atol=1e-6)
+
+
+def test_auto_reset_keeps_the_time_limit_flag_of_the_ending_step():
+    env = AutoReset(EpisodeLimit(Walk(), 2))
+    state = env.reset(jax.random.PRNGKey(3))
+    state = env.step(state, jnp.zeros(1))
+    assert float(state.info["truncated"]) == 0.0
+    state = env.step(state, jnp.zeros(1))
+    assert float(state.done) == 1.0 and float(state.info["truncated"]) == 1.0
+    assert int(state.info["limit_steps"]) == 0  # the new episode's counter

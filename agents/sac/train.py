@@ -1,0 +1,348 @@
+"""SAC training: ``init / collect / update / train_step / make_train_chunk / make_train``.
+
+One *train step* steps all ``num_envs`` envs once (adding ``num_envs`` transitions to the
+replay buffer) and then makes ``updates_per_step`` gradient updates (critic, actor,
+temperature, Polyak), once at least ``learning_starts`` env steps are in the buffer; before
+that, actions are uniform in [-1, 1]. A *chunk* is ``chunk_train_steps`` train steps in a
+``lax.scan``. Both ways of running share that code (DESIGN.md §2 rule 5):
+
+>>> train = make_train(config, env, on_progress=print)      # the whole run, one program
+>>> train_state, metrics = jax.jit(train)(key)               # or jax.vmap(train)(keys)
+
+>>> init_fn, chunk_fn = make_train_chunk(config, env)        # a host loop
+>>> train_state = jax.jit(init_fn)(key); chunk_fn = jax.jit(chunk_fn, donate_argnums=0)
+>>> for _ in range(n): train_state, metrics = chunk_fn(train_state)  # checkpoint between
+
+Shapes: N = ``num_envs``, B = ``batch_size``.
+"""
+
+import dataclasses
+import functools
+import math
+from typing import Any, Callable
+
+import jax
+import jax.numpy as jnp
+import optax
+from flax import struct
+
+from mjx_harvest.agents.running_stats import RunningStats, init_stats, normalize, update_stats
+from mjx_harvest.agents.sac import replay
+from mjx_harvest.agents.sac.losses import Transition, actor_loss, alpha_loss, critic_loss, soft_update
+from mjx_harvest.agents.sac.networks import Params, SACNetworks, make_inference_fn, make_sac_networks
+from mjx_harvest.config import TaskConfig, require
+from mjx_harvest.env import Env, State
+from mjx_harvest.evaluate import make_evaluate
+from mjx_harvest.wrappers import AutoReset, Batched
+
+Metrics = dict[str, jax.Array]
+
+
+@dataclasses.dataclass(frozen=True)
+class SACConfig(TaskConfig):
+    """Static SAC settings. Defaults follow the ball-balance paper where it states them
+    (gamma 0.99, Adam 1e-4, batch 128, gradient clip 1, replay 1e6; DESIGN.md §3.3) and the
+    SAC paper otherwise (tau 0.005, target entropy -action_size)."""
+
+    num_envs: int = 32  # envs stepped side by side, feeding one buffer
+    total_env_steps: int = 1_000_000  # transitions collected over the run (all envs)
+    buffer_size: int = 1_000_000  # replay capacity in transitions; always sized explicitly
+    batch_size: int = 128
+    learning_rate: float = 1e-4  # Adam, for actor, critics and temperature
+    grad_clip_norm: float = 1.0  # global-norm clip of actor and critic gradients
+    gamma: float = 0.99
+    tau: float = 0.005  # Polyak rate of the target critics
+    init_alpha: float = 1.0  # initial temperature
+    updates_per_step: int = 8  # gradient updates per train step (per step of all N envs)
+    learning_starts: int = 10_000  # env steps of uniform-random actions before updating
+    hidden: tuple[int, ...] = (256, 256)  # actor and critic hidden layer sizes
+    normalize_obs: bool = True  # running mean / std of observations
+    reward_scale: float = 1.0  # rewards are multiplied by this in the critic target
+    eval_episodes: int = 16  # deterministic-policy episodes evaluated at the end of make_train
+    chunk_train_steps: int = 1_000  # train steps per chunk: progress and checkpoint interval
+
+    @property
+    def num_train_steps(self) -> int:
+        """Train steps in the run: ``total_env_steps // num_envs``."""
+        return self.total_env_steps // self.num_envs
+
+    def check(self) -> None:
+        for name in ("num_envs", "batch_size", "updates_per_step", "eval_episodes",
+                     "chunk_train_steps"):
+            require(getattr(self, name) >= 1, name, ">= 1", getattr(self, name))
+        for name in ("learning_rate", "grad_clip_norm", "init_alpha", "reward_scale"):
+            require(getattr(self, name) > 0, name, "> 0", getattr(self, name))
+        require(0 < self.gamma <= 1, "gamma", "in (0, 1]", self.gamma)
+        require(0 < self.tau <= 1, "tau", "in (0, 1]", self.tau)
+        require(self.buffer_size >= self.num_envs, "buffer_size",
+                f">= num_envs ({self.num_envs})", self.buffer_size)
+        require(self.total_env_steps >= self.num_envs, "total_env_steps",
+                f">= num_envs ({self.num_envs})", self.total_env_steps)
+        require(self.learning_starts >= 0, "learning_starts", ">= 0", self.learning_starts)
+        require(len(self.hidden) >= 1 and all(isinstance(h, int) and h >= 1 for h in self.hidden),
+                "hidden", "a non-empty sequence of ints >= 1", self.hidden)
+
+
+@struct.dataclass
+class TrainState:
+    """Everything that changes during training (a pytree; N = num_envs).
+
+    env_state: [N] batched env state; episode_return [N]: return so far of each running
+    episode; env_steps []: transitions collected; update_steps []: gradient updates made.
+    """
+
+    actor_params: Params
+    critic_params: Params
+    target_critic_params: Params
+    actor_opt_state: optax.OptState
+    critic_opt_state: optax.OptState
+    alpha_opt_state: optax.OptState
+    log_alpha: jax.Array
+    buffer: replay.ReplayBuffer
+    obs_stats: RunningStats
+    env_state: State
+    episode_return: jax.Array
+    key: jax.Array
+    env_steps: jax.Array
+    update_steps: jax.Array
+
+
+def make_training_env(env: Env, num_envs: int) -> Env:
+    """``Batched(AutoReset(env), num_envs)``: what ``collect`` steps."""
+    return Batched(AutoReset(env), num_envs)
+
+
+@dataclasses.dataclass(frozen=True)
+class SACSetup:
+    """The static pieces the train functions share (built once, on the host)."""
+
+    config: SACConfig
+    env: Env  # the batched training env
+    networks: SACNetworks
+    actor_optimizer: optax.GradientTransformation
+    critic_optimizer: optax.GradientTransformation
+    alpha_optimizer: optax.GradientTransformation
+    target_entropy: float
+
+
+def make_setup(config: SACConfig, env: Env) -> SACSetup:
+    """Checks ``config`` and builds the training env, networks and optimizers for bare ``env``."""
+    config.check()
+    networks = make_sac_networks(env.observation_size, env.action_size, config.hidden)
+    clipped_adam = optax.chain(optax.clip_by_global_norm(config.grad_clip_norm),
+                               optax.adam(config.learning_rate))
+    return SACSetup(config=config, env=make_training_env(env, config.num_envs), networks=networks,
+                    actor_optimizer=clipped_adam, critic_optimizer=clipped_adam,
+                    alpha_optimizer=optax.adam(config.learning_rate),
+                    target_entropy=-float(env.action_size))
+
+
+def _observe(config: SACConfig, obs_stats: RunningStats, obs: jax.Array) -> jax.Array:
+    """obs [..., obs] as the networks see it."""
+    return normalize(obs_stats, obs) if config.normalize_obs else obs
+
+
+def init_state(setup: SACSetup, key: jax.Array) -> TrainState:
+    """Fresh networks, optimizers, an empty buffer and ``num_envs`` reset envs."""
+    key, net_key, env_key = jax.random.split(key, 3)
+    actor_params, critic_params = setup.networks.init(net_key)
+    env_state = setup.env.reset(env_key)
+    obs_size, action_size = setup.networks.obs_size, setup.networks.action_size
+    zero = jnp.zeros(())
+    example = Transition(obs=jnp.zeros(obs_size), action=jnp.zeros(action_size), reward=zero,
+                         next_obs=jnp.zeros(obs_size), terminated=zero)
+    log_alpha = jnp.asarray(math.log(setup.config.init_alpha), jnp.float32)
+    return TrainState(
+        actor_params=actor_params, critic_params=critic_params, target_critic_params=critic_params,
+        actor_opt_state=setup.actor_optimizer.init(actor_params),
+        critic_opt_state=setup.critic_optimizer.init(critic_params),
+        alpha_opt_state=setup.alpha_optimizer.init(log_alpha), log_alpha=log_alpha,
+        buffer=replay.init_buffer(setup.config.buffer_size, example),
+        obs_stats=init_stats(obs_size), env_state=env_state,
+        episode_return=jnp.zeros(setup.config.num_envs), key=key,
+        env_steps=jnp.zeros((), jnp.int32), update_steps=jnp.zeros((), jnp.int32))
+
+
+def init(config: SACConfig, env: Env, key: jax.Array) -> TrainState:
+    """The train state at step 0 for bare ``env`` (see ``init_state``)."""
+    return init_state(make_setup(config, env), key)
+
+
+def make_transition(obs: jax.Array, action: jax.Array, next_state: State) -> Transition:
+    """The transitions [N] from ``obs`` [N, obs] under ``action`` [N, act] to ``next_state``.
+
+    ``next_obs`` is ``info['final_obs']``, the true next observation also where the episode
+    ended and AutoReset already started a new one; only ends that are not time-limit
+    truncations count as ``terminated``.
+    """
+    terminated = next_state.done * (1.0 - next_state.info["truncated"])
+    return Transition(obs=obs, action=action, reward=next_state.reward,
+                      next_obs=next_state.info["final_obs"], terminated=terminated)
+
+
+def collect(setup: SACSetup, ts: TrainState) -> tuple[TrainState, Metrics]:
+    """Steps all N envs once and adds the N transitions to the buffer.
+
+    Metrics: ``returns_sum`` (sum of the returns of episodes that ended) and ``episodes``.
+    """
+    config = setup.config
+    key, act_key, random_key = jax.random.split(ts.key, 3)
+    obs = ts.env_state.obs
+    policy_action, _ = setup.networks.sample(ts.actor_params, _observe(config, ts.obs_stats, obs),
+                                             act_key)
+    random_action = jax.random.uniform(random_key, policy_action.shape, minval=-1.0, maxval=1.0)
+    action = jnp.where(ts.env_steps < config.learning_starts, random_action, policy_action)
+    env_state = setup.env.step(ts.env_state, action)
+    episode_return = ts.episode_return + env_state.reward
+    metrics = {"returns_sum": jnp.sum(episode_return * env_state.done),
+               "episodes": jnp.sum(env_state.done)}
+    obs_stats = update_stats(ts.obs_stats, obs) if config.normalize_obs else ts.obs_stats
+    ts = ts.replace(
+        buffer=replay.add(ts.buffer, make_transition(obs, action, env_state)),
+        obs_stats=obs_stats, env_state=env_state, key=key,
+        episode_return=episode_return * (1.0 - env_state.done),
+        env_steps=ts.env_steps + config.num_envs)
+    return ts, metrics
+
+
+def _apply_gradients(optimizer: optax.GradientTransformation, grads: Params,
+                     opt_state: optax.OptState, params: Params) -> tuple[Params, optax.OptState]:
+    updates, opt_state = optimizer.update(grads, opt_state, params)
+    return optax.apply_updates(params, updates), opt_state
+
+
+def update(setup: SACSetup, ts: TrainState) -> tuple[TrainState, Metrics]:
+    """One gradient step of the critics, then the actor, then the temperature, then Polyak.
+
+    Samples a batch [B] from the buffer, normalised with the current observation stats.
+    """
+    config, networks = setup.config, setup.networks
+    key, sample_key, critic_key, actor_key = jax.random.split(ts.key, 4)
+    batch = replay.sample(ts.buffer, sample_key, config.batch_size)
+    batch = batch.replace(obs=_observe(config, ts.obs_stats, batch.obs),
+                          next_obs=_observe(config, ts.obs_stats, batch.next_obs))
+    alpha = jnp.exp(ts.log_alpha)
+
+    (_, critic_metrics), grads = jax.value_and_grad(critic_loss, has_aux=True)(
+        ts.critic_params, ts.target_critic_params, ts.actor_params, networks, batch, critic_key,
+        alpha, config.gamma, config.reward_scale)
+    critic_params, critic_opt_state = _apply_gradients(
+        setup.critic_optimizer, grads, ts.critic_opt_state, ts.critic_params)
+
+    (_, actor_metrics), grads = jax.value_and_grad(actor_loss, has_aux=True)(
+        ts.actor_params, critic_params, networks, batch.obs, actor_key, alpha)
+    actor_params, actor_opt_state = _apply_gradients(
+        setup.actor_optimizer, grads, ts.actor_opt_state, ts.actor_params)
+
+    (_, alpha_metrics), grads = jax.value_and_grad(alpha_loss, has_aux=True)(
+        ts.log_alpha, actor_metrics["log_prob"], setup.target_entropy)
+    log_alpha, alpha_opt_state = _apply_gradients(
+        setup.alpha_optimizer, grads, ts.alpha_opt_state, ts.log_alpha)
+
+    ts = ts.replace(
+        actor_params=actor_params, critic_params=critic_params,
+        target_critic_params=soft_update(ts.target_critic_params, critic_params, config.tau),
+        actor_opt_state=actor_opt_state, critic_opt_state=critic_opt_state,
+        alpha_opt_state=alpha_opt_state, log_alpha=log_alpha, key=key,
+        update_steps=ts.update_steps + 1)
+    return ts, {**critic_metrics, **actor_metrics, **alpha_metrics}
+
+
+def _update_many(setup: SACSetup, ts: TrainState) -> tuple[TrainState, Metrics]:
+    """``updates_per_step`` updates in a scan; metrics averaged, with ``updated`` = 1."""
+    ts, metrics = jax.lax.scan(lambda s, _: update(setup, s), ts, None, setup.config.updates_per_step)
+    return ts, {**jax.tree.map(jnp.mean, metrics), "updated": jnp.ones(())}
+
+
+def _skip_updates(setup: SACSetup, ts: TrainState) -> tuple[TrainState, Metrics]:
+    """No update (still filling the buffer): zero metrics shaped like ``_update_many``'s."""
+    shapes = jax.eval_shape(functools.partial(_update_many, setup), ts)[1]
+    return ts, jax.tree.map(lambda s: jnp.zeros(s.shape, s.dtype), shapes)
+
+
+def train_step(setup: SACSetup) -> Callable[[TrainState], tuple[TrainState, Metrics]]:
+    """``step(train_state) -> (train_state, metrics)``: collect, then updates once
+    ``env_steps >= learning_starts``."""
+
+    def step(ts: TrainState) -> tuple[TrainState, Metrics]:
+        ts, collect_metrics = collect(setup, ts)
+        ready = ts.env_steps >= setup.config.learning_starts
+        ts, update_metrics = jax.lax.cond(ready, functools.partial(_update_many, setup),
+                                          functools.partial(_skip_updates, setup), ts)
+        return ts, {**collect_metrics, **update_metrics}
+
+    return step
+
+
+def summarise(per_step: Metrics, ts: TrainState) -> Metrics:
+    """Chunk metrics from per-train-step metrics [n]: losses averaged over the steps that
+    updated (0 if none did), ``episode_return`` the mean return of episodes that ended (NaN if none did),
+    ``episodes`` their count, ``env_steps`` and ``update_steps`` so far."""
+    updated = per_step["updated"]
+    per_update = {k: v for k, v in per_step.items() if k not in ("returns_sum", "episodes", "updated")}
+    out = {k: jnp.sum(v * updated) / jnp.maximum(jnp.sum(updated), 1.0) for k, v in per_update.items()}
+    episodes = jnp.sum(per_step["episodes"])
+    out["episode_return"] = jnp.where(
+        episodes > 0, jnp.sum(per_step["returns_sum"]) / jnp.maximum(episodes, 1.0), jnp.nan)
+    return {**out, "episodes": episodes, "env_steps": ts.env_steps, "update_steps": ts.update_steps}
+
+
+def make_train_chunk(
+    config: SACConfig, env: Env, num_steps: int | None = None
+) -> tuple[Callable[[jax.Array], TrainState], Callable[[TrainState], tuple[TrainState, Metrics]]]:
+    """``(init_fn(key) -> train_state, chunk_fn(train_state) -> (train_state, metrics))``.
+
+    ``chunk_fn`` runs ``num_steps`` train steps (default ``config.chunk_train_steps``) in a
+    scan; its metrics are ``summarise``'s. ``env`` is the bare task (no wrappers).
+    """
+    setup = make_setup(config, env)
+    length = config.chunk_train_steps if num_steps is None else num_steps
+    step = train_step(setup)
+
+    def chunk_fn(ts: TrainState) -> tuple[TrainState, Metrics]:
+        ts, per_step = jax.lax.scan(lambda s, _: step(s), ts, None, length)
+        return ts, summarise(per_step, ts)
+
+    return functools.partial(init_state, setup), chunk_fn
+
+
+def evaluate_policy(config: SACConfig, env: Env, ts: TrainState, key: jax.Array) -> jax.Array:
+    """Returns [eval_episodes] of the deterministic policy ``tanh(mean)`` on bare ``env``."""
+    networks = make_sac_networks(env.observation_size, env.action_size, config.hidden)
+    inference = make_inference_fn(networks)
+    obs_stats = ts.obs_stats if config.normalize_obs else None
+    policy = lambda state: inference((obs_stats, ts.actor_params), state.obs, key, True)  # noqa: E731
+    return make_evaluate(env, policy, config.eval_episodes)(key)["score"]
+
+
+def make_train(
+    config: SACConfig, env: Env, on_progress: Callable[[jax.Array, Metrics], None] | None = None
+) -> Callable[[jax.Array], tuple[TrainState, Metrics]]:
+    """A pure ``train(key) -> (train_state, metrics)`` running the whole run.
+
+    ``config.num_train_steps`` train steps as a scan over chunks of ``chunk_train_steps``
+    (plus one shorter chunk for the remainder), then ``eval_episodes`` deterministic
+    episodes. Metrics: per chunk [chunks] (``summarise``'s), and ``eval_return`` [] (the
+    mean evaluation return). ``on_progress(env_steps, chunk_metrics)``, if given, is called
+    after every chunk from inside the program (``jax.debug.callback``).
+    """
+    init_fn, chunk_fn = make_train_chunk(config, env)
+    num_chunks, rest = divmod(config.num_train_steps, config.chunk_train_steps)
+    rest_fn = make_train_chunk(config, env, rest)[1] if rest else None
+
+    def run_chunk(ts: TrainState, fn: Callable = chunk_fn) -> tuple[TrainState, Metrics]:
+        ts, metrics = fn(ts)
+        if on_progress is not None:
+            jax.debug.callback(on_progress, ts.env_steps, metrics)
+        return ts, metrics
+
+    def train(key: jax.Array) -> tuple[TrainState, Metrics]:
+        init_key, eval_key = jax.random.split(key)
+        ts, metrics = jax.lax.scan(lambda s, _: run_chunk(s), init_fn(init_key), None, num_chunks)
+        if rest_fn is not None:
+            ts, last = run_chunk(ts, rest_fn)
+            metrics = jax.tree.map(lambda m, x: jnp.concatenate([m, x[None]]), metrics, last)
+        eval_return = jnp.mean(evaluate_policy(config, env, ts, eval_key))
+        return ts, {**metrics, "eval_return": eval_return}
+
+    return train

@@ -1,0 +1,187 @@
+"""PPO: GAE against a Python loop, the surrogate against hand-worked numbers, learning on
+point_reach, no retracing of the chunk function, config checks, truncation bookkeeping."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from jax.scipy.stats import norm as scipy_norm
+
+import mjx_harvest
+from mjx_harvest.agents.ppo import PPOConfig, make_inference_fn, make_train, make_train_chunk, policy_params
+from mjx_harvest.agents.ppo.losses import clipped_surrogate, compute_gae, value_loss
+from mjx_harvest.agents.ppo.networks import gaussian_entropy, gaussian_log_prob
+from mjx_harvest.agents.ppo.train import make_networks, make_policy, rollout
+from mjx_harvest.agents.running_stats import update_stats
+from mjx_harvest.config import ConfigError
+from mjx_harvest.evaluate import make_evaluate
+
+# Learns point_reach on 2 cores in about 2 s per seed (200k env steps, 390 train steps); 10
+# seeds tried reached eval returns from -3.7 to -7.7 (random policy about -50, good about -4).
+LEARN = dict(num_envs=32, unroll_length=16, num_minibatches=4, update_epochs=4, learning_rate=3e-4,
+             gamma=0.99, gae_lambda=0.95, hidden=(64, 64), total_env_steps=200_000, eval_episodes=32)
+LEARN_THRESHOLD = -12.0
+# A small config for the tests that only exercise the machinery.
+TINY = dict(num_envs=4, unroll_length=8, num_minibatches=2, update_epochs=1, hidden=(16, 16),
+            total_env_steps=64, eval_episodes=4)
+
+
+@pytest.fixture(scope="module")
+def env():
+    return mjx_harvest.make("point_reach")
+
+
+def gae_reference(rewards, values, next_values, terminations, truncations, gamma, lam):
+    """GAE as a plain double loop, the textbook way."""
+    T, B = rewards.shape
+    advantages = np.zeros((T, B))
+    for b in range(B):
+        following = 0.0  # A_{t+1}
+        for t in reversed(range(T)):
+            if terminations[t, b]:
+                delta = rewards[t, b] - values[t, b]  # nothing after a real end
+            else:  # a time-limit end still has a future: bootstrap from V(final obs)
+                delta = rewards[t, b] + gamma * next_values[t, b] - values[t, b]
+            if terminations[t, b] or truncations[t, b]:
+                following = 0.0  # the next step belongs to another episode
+            advantages[t, b] = delta + gamma * lam * following
+            following = advantages[t, b]
+    return advantages, advantages + values
+
+
+def test_gae_matches_python_loop():
+    rng = np.random.default_rng(0)
+    T, B = 17, 5
+    rewards, values, next_values = (rng.normal(size=(T, B)) for _ in range(3))
+    terminations = (rng.uniform(size=(T, B)) < 0.1).astype(np.float32)
+    truncations = ((rng.uniform(size=(T, B)) < 0.1) & (terminations == 0)).astype(np.float32)
+    assert terminations.sum() > 0 and truncations.sum() > 0
+    args = (rewards, values, next_values, terminations, truncations, 0.97, 0.9)
+    advantages, returns = jax.jit(compute_gae, static_argnums=(5, 6))(*map(jnp.asarray, args[:5]), 0.97, 0.9)
+    expected_adv, expected_ret = gae_reference(*args)
+    np.testing.assert_allclose(advantages, expected_adv, rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(returns, expected_ret, rtol=1e-5, atol=1e-6)
+    # Treating truncations as terminations gives other advantages (the distinction matters).
+    as_terminal, _ = compute_gae(*map(jnp.asarray, args[:3]), jnp.maximum(terminations, truncations),
+                                 jnp.zeros((T, B)), 0.97, 0.9)
+    assert not np.allclose(as_terminal, expected_adv, rtol=1e-3)
+
+
+def test_clipped_surrogate_by_hand():
+    ratio = jnp.array([1.5, 0.5, 0.5, 1.5, 1.0])
+    advantage = jnp.array([2.0, -1.0, 2.0, -1.0, 3.0])
+    # 1.5 * 2 = 3.0 against clip(1.5) * 2 = 1.2 * 2 = 2.4 -> 2.4 (no credit beyond 1 + eps)
+    # 0.5 * -1 = -0.5 against 0.8 * -1 = -0.8 -> -0.8 (no credit for shrinking below 1 - eps)
+    # 0.5 * 2 = 1.0 against 0.8 * 2 = 1.6 -> 1.0 (the pessimistic, unclipped term)
+    # 1.5 * -1 = -1.5 against 1.2 * -1 = -1.2 -> -1.5 (the pessimistic, unclipped term)
+    # 1.0 * 3 = 3.0 -> 3.0 (inside the trust region nothing is clipped)
+    expected = [2.4, -0.8, 1.0, -1.5, 3.0]
+    np.testing.assert_allclose(clipped_surrogate(ratio, advantage, 0.2), expected, rtol=1e-6)
+    # Value clipping: V = 2 from old 0, return 3, eps 0.2: unclipped error (2 - 3)^2 = 1, clipped
+    # V = 0.2 gives (0.2 - 3)^2 = 7.84; the larger one counts: 0.5 * 7.84 = 3.92 (else 0.5).
+    v, old, ret = jnp.array([2.0]), jnp.array([0.0]), jnp.array([3.0])
+    np.testing.assert_allclose(value_loss(v, old, ret, 0.2, True), 3.92, rtol=1e-6)
+    np.testing.assert_allclose(value_loss(v, old, ret, 0.2, False), 0.5, rtol=1e-6)
+
+
+def test_learns_point_reach_on_two_seeds(env):
+    config = PPOConfig().validated(**LEARN)
+    train = jax.jit(jax.vmap(make_train(config, env)))
+    train_state, metrics = train(jax.random.split(jax.random.PRNGKey(0), 2))
+    assert metrics["eval_return"].shape == (2,)
+    assert metrics["loss"].shape == (2, config.num_train_steps)
+    assert metrics["approx_kl"].shape == (2, config.num_train_steps)
+    assert train_state.train_steps.shape == (2,) and list(train_state.train_steps) == [config.num_train_steps] * 2
+    eval_return = np.asarray(metrics["eval_return"])
+    assert np.all(eval_return > LEARN_THRESHOLD), eval_return
+    assert eval_return[0] != eval_return[1]  # the seeds really differ
+    # Training returns of finished episodes improve from the first to the last ones.
+    for seed in range(2):
+        returns = np.asarray(metrics["episode_return"][seed])
+        finished = returns[~np.isnan(returns)]
+        assert finished[-3:].mean() > finished[:3].mean() + 10, finished
+    # The bar means something: the untrained deterministic policy is far below it.
+    networks = make_networks(config, env)
+    init_fn, _ = make_train_chunk(config, env)
+    untrained = make_policy(networks, policy_params(init_fn(jax.random.PRNGKey(0))))
+    scores = jax.jit(make_evaluate(env, untrained, config.eval_episodes))(jax.random.PRNGKey(1))["score"]
+    assert float(scores.mean()) < LEARN_THRESHOLD - 15
+
+
+def test_chunk_traces_once_and_reports_progress(env):
+    config = PPOConfig().validated(**TINY)
+    progress = []
+    init_fn, chunk_fn = make_train_chunk(config, env, on_progress=lambda step, m: progress.append(int(step)))
+    traces = []
+
+    def counted(train_state, n_steps):
+        traces.append(n_steps)
+        return chunk_fn(train_state, n_steps)
+
+    chunk = jax.jit(counted, static_argnums=1)
+    state, metrics = chunk(init_fn(jax.random.PRNGKey(0)), 2)
+    state, metrics = chunk(state, 2)
+    jax.block_until_ready(state)
+    jax.effects_barrier()
+    assert traces == [2]
+    assert int(state.train_steps) == 4 and int(state.env_steps) == 4 * config.batch_size
+    assert metrics["loss"].shape == (2,) and np.all(np.isfinite(metrics["loss"]))
+    assert progress == [1, 2, 3, 4]
+
+
+def test_bad_config_names_the_field():
+    with pytest.raises(ValueError, match="learning_rate"):
+        PPOConfig().validated(learning_rate=-1.0)
+    with pytest.raises(ConfigError, match="gamma"):
+        PPOConfig().validated(gamma=1.5)
+    with pytest.raises(ValueError, match=r"num_minibatches.*num_envs \* unroll_length"):
+        PPOConfig().validated(num_envs=6, unroll_length=5, num_minibatches=4)  # 30 % 4 != 0
+    with pytest.raises(ValueError, match="num_envs"):
+        PPOConfig().validated(num_envs=2.5)  # wrong type
+    assert PPOConfig().validated(num_envs=6, unroll_length=5, num_minibatches=3).batch_size == 30
+
+
+def test_rollout_separates_truncation_from_termination():
+    env = mjx_harvest.make("point_reach", episode_steps=3)
+    config = PPOConfig().validated(**{**TINY, "unroll_length": 7})
+    init_fn, _ = make_train_chunk(config, env)
+    state = init_fn(jax.random.PRNGKey(0))
+    networks = make_networks(config, env)
+    _, transitions = rollout(config, env, networks, state)
+    assert transitions.obs.shape == (7, 4, 4) and transitions.action.shape == (7, 4, 2)
+    expected = np.zeros((7, 4))
+    expected[[2, 5]] = 1.0  # the 3rd and 6th steps end 3-step episodes at their time limit
+    np.testing.assert_array_equal(transitions.truncation, expected)
+    np.testing.assert_array_equal(transitions.termination, 0.0)
+    # At a time-limit end next_value is V(last obs of the old episode), not of the fresh one.
+    fresh_value = transitions.value[3]
+    assert not np.allclose(transitions.next_value[2], fresh_value)
+    np.testing.assert_allclose(transitions.next_value[:2], transitions.value[1:3], rtol=1e-5)
+
+
+def test_inference_fn_folds_in_normalisation(env):
+    config = PPOConfig().validated(**TINY)
+    networks = make_networks(config, env)
+    init_fn, _ = make_train_chunk(config, env)
+    params = policy_params(init_fn(jax.random.PRNGKey(0)))
+    stats = update_stats(params.obs_stats, jax.random.normal(jax.random.PRNGKey(1), (100, 4)) * 3.0 + 5.0)
+    params = params.replace(obs_stats=stats)
+    obs = jnp.array([[5.0, 2.0, 8.0, 5.0]])
+    act = make_inference_fn(networks)
+    mean, _ = networks.policy.apply(params.policy, (obs - stats.mean) / stats.std)
+    np.testing.assert_allclose(act(params, obs, jax.random.PRNGKey(2), True), jnp.clip(mean, -1, 1), rtol=1e-5)
+    raw_mean, _ = networks.policy.apply(params.policy, obs)
+    assert not np.allclose(mean, raw_mean)  # normalisation did change the input
+    sampled = act(params, jnp.repeat(obs, 256, axis=0), jax.random.PRNGKey(3), False)
+    assert sampled.shape == (256, 2) and float(jnp.abs(sampled).max()) <= 1.0
+    assert float(sampled.std()) > 0.3  # stochastic: std 1 before clipping
+
+
+def test_gaussian_log_prob_and_entropy_match_scipy():
+    mean, log_std = jnp.array([[0.3, -1.0]]), jnp.array([-0.5, 0.2])
+    action = jnp.array([[1.1, -0.4]])
+    expected = scipy_norm.logpdf(action, mean, jnp.exp(log_std)).sum(axis=-1)
+    np.testing.assert_allclose(gaussian_log_prob(mean, log_std, action), expected, rtol=1e-6)
+    # Entropy of N(m, s^2) per axis: 0.5 log(2 pi e s^2).
+    expected_entropy = sum(0.5 * np.log(2 * np.pi * np.e * np.exp(2 * ls)) for ls in (-0.5, 0.2))
+    np.testing.assert_allclose(gaussian_entropy(log_std), expected_entropy, rtol=1e-6)

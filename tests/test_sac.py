@@ -1,0 +1,328 @@
+"""SAC: losses against hand-worked numbers, the replay ring against a Python list, the
+transition bookkeeping at terminations and time limits, learning on point_reach, one trace
+per chunk, and config checks."""
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import mjx_harvest
+from mjx_harvest.agents.running_stats import init_stats, update_stats
+from mjx_harvest.agents.sac import losses, replay
+from mjx_harvest.agents.sac.networks import (
+    SACNetworks, make_inference_fn, make_sac_networks, sample_tanh_gaussian, tanh_gaussian_log_prob)
+from mjx_harvest.agents.sac.train import (
+    SACConfig, collect, evaluate_policy, init, make_setup, make_train, make_train_chunk)
+from mjx_harvest.env import Env, State
+
+# ---------------------------------------------------------------------------------------
+# Losses with stub networks: ``sample`` returns a fixed log-prob, ``q`` fixed values.
+
+
+def stub_networks() -> SACNetworks:
+    """Actor params {'action', 'log_prob'} returned as they are; critic params {'q'} [B, 2]."""
+    return SACNetworks(
+        init=None,
+        sample=lambda p, obs, key: (p["action"], p["log_prob"]),
+        mode=lambda p, obs: p["action"],
+        q=lambda p, obs, action: p["q"],
+        obs_size=1, action_size=1)
+
+
+# Three transitions: a normal step, a termination, and a time-limit truncation (which is
+# stored with terminated = 0 and the true final observation as next_obs).
+REWARD = jnp.array([1.0, 2.0, -1.0])
+TERMINATED = jnp.array([0.0, 1.0, 0.0])
+NEXT_Q = jnp.array([[2.0, 3.0], [5.0, 4.0], [1.0, -1.0]])  # target twins at (s', a')
+NEXT_LOG_PROB = jnp.array([0.5, 0.2, -1.0])
+ALPHA, GAMMA = 0.1, 0.9
+# Row 0: min(2, 3) = 2;  2 - 0.1 * 0.5 = 1.95;      y = 1 + 0.9 * 1.95 = 2.755
+# Row 1: terminated, no bootstrap:                  y = 2
+# Row 2: min(1, -1) = -1; -1 - 0.1 * (-1) = -0.9;   y = -1 + 0.9 * (-0.9) = -1.81
+EXPECTED_TARGET = np.array([2.755, 2.0, -1.81])
+
+
+def test_soft_bellman_target_by_hand():
+    y = losses.soft_bellman_target(REWARD, TERMINATED, NEXT_Q, NEXT_LOG_PROB, ALPHA, GAMMA)
+    np.testing.assert_allclose(y, EXPECTED_TARGET, rtol=1e-6)
+
+
+def test_termination_stops_bootstrapping_truncation_does_not():
+    # The same row as a termination and as a truncation (terminated = 0): only the latter
+    # adds gamma * soft value = 0.9 * 1.95 = 1.755 (row 0's numbers).
+    args = (jnp.array([1.0, 1.0]), jnp.array([1.0, 0.0]), jnp.array([[2.0, 3.0]] * 2),
+            jnp.array([0.5, 0.5]), ALPHA, GAMMA)
+    np.testing.assert_allclose(losses.soft_bellman_target(*args), [1.0, 2.755], rtol=1e-6)
+
+
+def test_critic_loss_by_hand():
+    nets = stub_networks()
+    q = jnp.array([[2.5, 3.0], [2.0, 1.0], [-2.0, -1.81]])
+    batch = losses.Transition(obs=jnp.zeros((3, 1)), action=jnp.zeros((3, 1)), reward=REWARD,
+                              next_obs=jnp.zeros((3, 1)), terminated=TERMINATED)
+    actor = {"action": jnp.zeros((3, 1)), "log_prob": NEXT_LOG_PROB}
+    loss_fn = lambda critic: losses.critic_loss(  # noqa: E731
+        critic, {"q": NEXT_Q}, actor, nets, batch, jax.random.PRNGKey(0), ALPHA, GAMMA)
+    (loss, metrics), grads = jax.value_and_grad(loss_fn, has_aux=True)({"q": q})
+    # q - y: row 0 (-0.255, 0.245), row 1 (0, -1), row 2 (-0.19, 0);
+    # squares 0.065025 + 0.060025 + 0 + 1 + 0.0361 + 0 = 1.16115;
+    # 0.5 * sum over twins of the batch mean = 0.5 * 1.16115 / 3 = 0.193525
+    np.testing.assert_allclose(loss, 0.193525, rtol=1e-5)
+    np.testing.assert_allclose(metrics["q_mean"], np.mean(q), rtol=1e-6)
+    # d loss / d q = (q - y) / B: the target carries no gradient.
+    np.testing.assert_allclose(grads["q"], (q - EXPECTED_TARGET[:, None]) / 3, atol=1e-6)
+    # Reward scale 2 doubles the rewards in y: row 1 becomes 4, error (-2, -3) there.
+    scaled, _ = losses.critic_loss({"q": q}, {"q": NEXT_Q}, actor, nets, batch,
+                                   jax.random.PRNGKey(0), ALPHA, GAMMA, reward_scale=2.0)
+    assert float(scaled) > float(loss) + 1.0
+
+
+def test_actor_loss_by_hand():
+    nets = stub_networks()
+    actor = {"action": jnp.zeros((2, 1)), "log_prob": jnp.array([0.5, -1.0])}
+    critic = {"q": jnp.array([[1.0, 2.0], [3.0, 0.0]])}
+    loss, metrics = losses.actor_loss(actor, critic, nets, jnp.zeros((2, 1)), jax.random.PRNGKey(0), 0.2)
+    # alpha log pi - min Q: 0.2 * 0.5 - 1 = -0.9 and 0.2 * (-1) - 0 = -0.2; mean -0.55
+    np.testing.assert_allclose(loss, -0.55, rtol=1e-6)
+    np.testing.assert_allclose(metrics["entropy"], 0.25, rtol=1e-6)
+
+
+def test_alpha_loss_sign():
+    grad = jax.grad(lambda la, lp: losses.alpha_loss(la, lp, -2.0)[0])
+    log_alpha = jnp.log(0.5)
+    # Entropy -log pi = 0.5 above the target -2: log pi + target = [-3, -2], mean -2.5;
+    # loss = -0.5 * (-2.5) = 1.25, and d/d log_alpha = 1.25 > 0 (descent lowers alpha).
+    loss, metrics = losses.alpha_loss(log_alpha, jnp.array([-1.0, 0.0]), -2.0)
+    np.testing.assert_allclose([loss, metrics["alpha"]], [1.25, 0.5], rtol=1e-6)
+    assert float(grad(log_alpha, jnp.array([-1.0, 0.0]))) == pytest.approx(1.25)
+    # Entropy -3.5 below the target: log pi + target = [1, 2]; gradient -0.75 (alpha grows).
+    assert float(grad(log_alpha, jnp.array([3.0, 4.0]))) == pytest.approx(-0.75)
+
+
+def test_soft_update():
+    target, online = {"w": jnp.array([0.0, 10.0])}, {"w": jnp.array([1.0, 0.0])}
+    # 0.9 * [0, 10] + 0.1 * [1, 0] = [0.1, 9]
+    np.testing.assert_allclose(losses.soft_update(target, online, 0.1)["w"], [0.1, 9.0], rtol=1e-6)
+
+
+def test_tanh_gaussian_log_prob_against_numpy():
+    rng = np.random.default_rng(0)
+    u = rng.normal(0.0, 2.0, size=(5, 3))
+    mean = rng.normal(size=(5, 3))
+    log_std = rng.uniform(-2.0, 1.0, size=(5, 3))
+    std = np.exp(log_std)
+    gaussian = -0.5 * ((u - mean) / std) ** 2 - np.log(std) - 0.5 * np.log(2 * np.pi)
+    expected = gaussian.sum(-1) - np.log(1.0 - np.tanh(u) ** 2).sum(-1)
+    got = tanh_gaussian_log_prob(jnp.asarray(u, jnp.float32), jnp.asarray(mean, jnp.float32),
+                                 jnp.asarray(log_std, jnp.float32))
+    np.testing.assert_allclose(got, expected, rtol=1e-4, atol=1e-4)
+    # Far in the tail the stable form stays finite where 1 - tanh(u)^2 rounds to 0 in float32.
+    tail = tanh_gaussian_log_prob(jnp.array([[12.0]]), jnp.zeros((1, 1)), jnp.zeros((1, 1)))
+    np.testing.assert_allclose(tail, -0.5 * 144 - 0.5 * np.log(2 * np.pi) - 2 * (np.log(2) - 12.0),
+                               rtol=1e-5)
+
+
+def test_sample_is_squashed_and_its_log_prob_matches():
+    mean, log_std = jnp.array([[0.3, -0.5]] * 4), jnp.array([[-1.0, 0.0]] * 4)
+    action, log_prob = sample_tanh_gaussian(mean, log_std, jax.random.PRNGKey(3))
+    assert action.shape == (4, 2) and log_prob.shape == (4,)
+    assert float(jnp.max(jnp.abs(action))) < 1.0
+    np.testing.assert_allclose(log_prob, tanh_gaussian_log_prob(jnp.arctanh(action), mean, log_std),
+                               rtol=1e-3, atol=1e-3)
+
+
+def test_networks_shapes_and_inference_folds_in_normalisation():
+    nets = make_sac_networks(4, 2, hidden=(8, 8))
+    actor_params, critic_params = nets.init(jax.random.PRNGKey(0))
+    obs = jax.random.normal(jax.random.PRNGKey(1), (5, 4)) * 3.0 + 2.0
+    assert nets.q(critic_params, obs, jnp.zeros((5, 2))).shape == (5, 2)
+    stats = update_stats(init_stats(4), obs)
+    policy = make_inference_fn(nets)
+    key = jax.random.PRNGKey(2)
+    deterministic = policy((stats, actor_params), obs, key, True)
+    normalised = (obs - stats.mean) / stats.std
+    np.testing.assert_allclose(deterministic, nets.mode(actor_params, normalised), atol=1e-6)
+    assert not np.allclose(deterministic, nets.mode(actor_params, obs), atol=1e-4)
+    stochastic = policy((stats, actor_params), obs, key, False)
+    assert stochastic.shape == (5, 2) and not np.allclose(stochastic, deterministic)
+
+# ---------------------------------------------------------------------------------------
+# Replay buffer against a Python list model of the newest ``capacity`` items.
+
+
+def test_replay_ring_keeps_the_newest_and_samples_filled_slots():
+    capacity = 5
+    buffer = replay.init_buffer(capacity, {"id": jnp.zeros((), jnp.int32), "x": jnp.zeros(2)})
+    add, sample = jax.jit(replay.add), jax.jit(replay.sample, static_argnums=2)
+    model: list[int] = []
+    next_id = 0
+    for step, batch in enumerate([2, 3, 3, 1, 4]):
+        ids = np.arange(next_id, next_id + batch)
+        next_id += batch
+        buffer = add(buffer, {"id": jnp.asarray(ids, jnp.int32),
+                              "x": jnp.asarray(np.stack([ids, -ids], 1), jnp.float32)})
+        model = (model + list(ids))[-capacity:]
+        assert int(buffer.size) == len(model) == min(next_id, capacity)
+        stored = np.asarray(buffer.data["id"][: int(buffer.size)])
+        assert sorted(stored) == sorted(model)
+        # Item k sits in slot k % capacity (the ring's write order).
+        for k in model:
+            assert int(buffer.data["id"][k % capacity]) == k
+            np.testing.assert_array_equal(buffer.data["x"][k % capacity], [k, -k])
+        drawn = sample(buffer, jax.random.PRNGKey(step), 400)
+        assert set(np.asarray(drawn["id"]).tolist()) == set(model)  # all filled slots, no others
+        np.testing.assert_array_equal(drawn["x"][:, 0], drawn["id"])  # leaves stay paired
+    assert int(buffer.insert_index) == next_id % capacity
+
+
+def test_replay_rejects_a_batch_larger_than_capacity():
+    buffer = replay.init_buffer(3, {"x": jnp.zeros(())})
+    with pytest.raises(ValueError, match="capacity 3"):
+        replay.add(buffer, {"x": jnp.zeros(4)})
+
+# ---------------------------------------------------------------------------------------
+# Transitions: time limits bootstrap from the true final obs, terminations do not.
+
+
+class Cliff(Env):
+    """obs [1] = steps taken; the episode terminates (not a time limit) after 2 steps."""
+
+    def __init__(self):
+        super().__init__(config=None)
+
+    def default_params(self):
+        return jnp.zeros(())
+
+    def reset(self, key, params=None):
+        zero = jnp.zeros(())
+        return State(data=zero, obs=jnp.zeros(1), reward=zero, done=zero, metrics={},
+                     info={"key": key, "truncated": zero}, params=self.default_params())
+
+    def step(self, state, action):
+        steps = state.data + 1.0
+        return state.replace(data=steps, obs=steps[None], reward=steps,
+                             done=(steps >= 2).astype(jnp.float32))
+
+    observation_size = 1
+    action_size = 1
+    episode_length = 10
+
+
+@pytest.mark.parametrize("task", ["point_reach", "cliff"])
+def test_collect_marks_terminations_not_truncations(task):
+    # point_reach with 2-step episodes ends by its time limit; Cliff terminates at step 2.
+    env = mjx_harvest.make("point_reach", episode_steps=2) if task == "point_reach" else Cliff()
+    config = SACConfig().validated(num_envs=3, buffer_size=8, total_env_steps=30, hidden=(8, 8),
+                                   learning_starts=100)
+    setup = make_setup(config, env)
+    ts = init(config, env, jax.random.PRNGKey(0))
+    step = jax.jit(lambda s: collect(setup, s))
+    ts, _ = step(ts)
+    ts, metrics = step(ts)  # the second step ends every episode
+    data = ts.buffer.data
+    assert int(ts.buffer.size) == 6 and float(metrics["episodes"]) == 3.0
+    np.testing.assert_array_equal(data.terminated[:3], 0.0)
+    np.testing.assert_array_equal(data.terminated[3:6], 1.0 if task == "cliff" else 0.0)
+    # next_obs of the last step is the old episode's final obs, not the fresh reset obs.
+    assert not np.allclose(data.next_obs[3:6], ts.env_state.obs)
+    if task == "cliff":
+        np.testing.assert_array_equal(data.next_obs[3:6, 0], 2.0)
+        np.testing.assert_array_equal(ts.env_state.obs[:, 0], 0.0)
+    else:  # the point moved by action * max_speed * dt from where it was
+        moved = data.obs[3:6, :2] + data.action[3:6] * 1.0 * 0.1
+        np.testing.assert_allclose(data.next_obs[3:6, :2], moved, atol=1e-6)
+        np.testing.assert_allclose(data.next_obs[:3], data.obs[3:6], atol=1e-6)
+
+# ---------------------------------------------------------------------------------------
+# Learning on point_reach: random policy about -50 per episode, a good one about -4.
+
+LEARN = dict(num_envs=16, total_env_steps=16 * 1500, buffer_size=20_000, batch_size=128,
+             learning_rate=1e-3, updates_per_step=2, learning_starts=1000, hidden=(64, 64),
+             init_alpha=0.1, eval_episodes=16, chunk_train_steps=250)
+THRESHOLD = -12.0
+
+
+@pytest.fixture(scope="module")
+def point_reach():
+    return mjx_harvest.make("point_reach")
+
+
+def test_untrained_policy_is_below_the_threshold(point_reach):
+    config = SACConfig().validated(**LEARN)
+    ts = init(config, point_reach, jax.random.PRNGKey(0))
+    scores = jax.jit(lambda s, k: evaluate_policy(config, point_reach, s, k))(ts, jax.random.PRNGKey(1))
+    assert scores.shape == (16,) and float(jnp.mean(scores)) < -30.0
+
+
+def test_sac_learns_point_reach(point_reach):
+    config = SACConfig().validated(**LEARN)
+    reports = []
+    train = jax.jit(make_train(config, point_reach, on_progress=lambda s, m: reports.append(int(s))))
+    ts, metrics = train(jax.random.PRNGKey(0))
+    eval_return = float(metrics["eval_return"])
+    jax.effects_barrier()
+    print(f"SAC point_reach eval return {eval_return:.2f}; per-chunk training returns "
+          f"{np.round(np.asarray(metrics['episode_return']), 1)}")
+    assert eval_return > THRESHOLD
+    assert int(ts.env_steps) == 16 * 1500
+    # Updates start at train step ceil(1000 / 16) = 63 (env step 1008): 1438 steps of 2.
+    assert int(ts.update_steps) == 2 * (1500 - math.ceil(1000 / 16) + 1)
+    assert sorted(reports) == [4000 * i for i in range(1, 7)]
+    returns = np.asarray(metrics["episode_return"])
+    assert returns.shape == (6,) and returns[-1] > returns[0] + 10
+    for name in ("critic_loss", "actor_loss", "alpha_loss", "alpha", "q_mean"):
+        assert metrics[name].shape == (6,) and np.all(np.isfinite(metrics[name])), name
+
+
+def test_vmap_over_seeds(point_reach):
+    config = SACConfig().validated(**{**LEARN, "total_env_steps": 16 * 1000, "chunk_train_steps": 500})
+    keys = jax.random.split(jax.random.PRNGKey(1), 2)
+    ts, metrics = jax.jit(jax.vmap(make_train(config, point_reach)))(keys)
+    assert metrics["eval_return"].shape == (2,) and metrics["episode_return"].shape == (2, 2)
+    assert ts.env_steps.shape == (2,) and ts.log_alpha.shape == (2,)
+    returns = np.asarray(metrics["eval_return"])
+    assert returns[0] != returns[1] and np.all(returns > THRESHOLD), returns
+
+
+def test_chunk_traces_once(point_reach):
+    config = SACConfig().validated(num_envs=4, total_env_steps=400, buffer_size=64, batch_size=8,
+                                   hidden=(8, 8), learning_starts=8, chunk_train_steps=3)
+    init_fn, chunk_fn = make_train_chunk(config, point_reach)
+    traces = []
+
+    def counted(ts):
+        traces.append(1)
+        return chunk_fn(ts)
+
+    chunk = jax.jit(counted)
+    ts = jax.jit(init_fn)(jax.random.PRNGKey(0))
+    ts, _ = chunk(ts)
+    ts, metrics = chunk(ts)
+    assert int(ts.env_steps) == 24 and int(ts.update_steps) > 0
+    assert len(traces) == 1
+
+# ---------------------------------------------------------------------------------------
+# Config checks.
+
+
+@pytest.mark.parametrize("field, value", [
+    ("learning_rate", 0.0), ("gamma", 0.0), ("gamma", 1.5), ("tau", 0.0), ("tau", 2.0),
+    ("batch_size", 0), ("buffer_size", 8), ("num_envs", 0), ("updates_per_step", 0),
+    ("learning_starts", -1), ("init_alpha", -0.1), ("grad_clip_norm", 0.0),
+    ("total_env_steps", 4), ("eval_episodes", 0), ("chunk_train_steps", 0), ("reward_scale", 0.0),
+    ("hidden", (64, 0)), ("batch_size", 1.5), ("normalize_obs", 1),
+])
+def test_bad_config_raises_naming_the_field(field, value):
+    base = SACConfig().validated(num_envs=16, buffer_size=1000)
+    with pytest.raises(ValueError, match=repr(field)):
+        base.validated(**{field: value})
+
+
+def test_edge_values_are_accepted_and_constructed_configs_are_checked(point_reach):
+    SACConfig().validated(gamma=1.0, tau=1.0, learning_starts=0, buffer_size=32, num_envs=32)
+    with pytest.raises(ValueError, match="'gamma'"):
+        make_train(SACConfig(gamma=1.5), point_reach)
+    assert math.isclose(SACConfig().learning_rate, 1e-4) and SACConfig().batch_size == 128
