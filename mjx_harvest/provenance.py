@@ -35,13 +35,21 @@ def git_commit() -> str:
     return commit.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
 
 
+def _project_relative(script: Path) -> str:
+    """``script`` relative to the project root above it (the folder with pyproject.toml)."""
+    for folder in script.parents:
+        if (folder / "pyproject.toml").exists():
+            return str(script.relative_to(folder))
+    return script.name
+
+
 def command_line() -> str:
     """This process's command as a person would type it."""
     program = Path(sys.argv[0]).name
     if program == "__main__.py":
         program = f"python -m {Path(sys.argv[0]).parent.name}"
     elif program.endswith(".py"):
-        program = f"python {sys.argv[0]}"
+        program = f"python {_project_relative(Path(sys.argv[0]).resolve())}"
     return " ".join([program, *(shlex.quote(a) for a in sys.argv[1:])])
 
 
