@@ -17,7 +17,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 from mujoco import mjx
-from mujoco.mjx._src.smooth import solve_m  # M^-1 x from the factor that forward computed
+
+from mjx_harvest import small_linalg
 
 # Tikhonov damping of J M^-1 J^T [m^2 / (kg m^2)] so that Lambda stays finite at
 # singularities; away from them it changes Lambda by about 1e-6 relative.
@@ -61,21 +62,16 @@ def gravity_torque(m: mjx.Model, d: mjx.Data) -> jax.Array:
     return -generalized
 
 
-def inverse_3x3(a: jax.Array) -> jax.Array:
-    """Inverse of a [3, 3] matrix by its adjugate: a few products, no LU under ``vmap``."""
-    cols = (jnp.cross(a[1], a[2]), jnp.cross(a[2], a[0]), jnp.cross(a[0], a[1]))
-    adjugate = jnp.stack(cols, axis=1)
-    return adjugate / (a[0] @ cols[0])
-
-
 def task_space_inertia(m: mjx.Model, d: mjx.Data, jac: jax.Array, damping: float) -> tuple:
     """Lambda [3, 3] (kg) and M^-1 J^T [nv, 3] for the translational Jacobian J [3, nv].
 
-    M^-1 reuses the factorisation of M that the forward pass left in ``d``.
+    The factorisation and solves are unrolled (``small_linalg``) so that, batched, they
+    fuse into the step instead of becoming batched cuBLAS calls.
     """
-    minv_jt = jax.vmap(lambda col: solve_m(m, d, col), in_axes=1, out_axes=1)(jac.T)
+    lower = small_linalg.cholesky(mjx.full_m(m, d))
+    minv_jt = small_linalg.cho_solve(lower, jac.T)
     lambda_inv = jac @ minv_jt + damping * jnp.eye(3, dtype=jac.dtype)
-    return inverse_3x3(lambda_inv), minv_jt
+    return small_linalg.inverse_3x3(lambda_inv), minv_jt
 
 
 def osc_torque(
