@@ -1,10 +1,11 @@
 """Harvest env physics throughput against raw ``mjx.step`` of the same model.
 
 For each batch size: one compiled program runs one agent step of the env (500 physics
-steps, each with the OSC, torque clipping, contact check and energy), another runs 500 raw
-``mjx.step`` calls of the same model with the torques held at g(q0), and a third 500
-steps of OSC + ``mjx.step`` alone (no contact check, energy or termination bookkeeping),
-which splits the env's overhead into the controller's share and the rest. Both are timed after
+steps, each with the OSC, torque clipping, contact check and energy); the baseline runs
+500 raw ``mjx.step`` calls of the same model replaying the torques the OSC applied, so
+that both integrate the same motion (MJX's constraint solver works harder on a moving arm
+than on a still one); a third program holds the arm still with the torques at g(q0), for
+scale. Compile times are those of the env step and of the raw replay. Both are timed after
 warm-up (median of ``--repeats``); compile times are measured separately. Prints a table and
 writes ``benchmarks/results/harvest_speed.json`` after every batch size, so a run cut short
 keeps what it measured.
@@ -12,6 +13,7 @@ keeps what it measured.
     python benchmarks/harvest_speed.py --batches 1024 4096 16384 65536
 """
 
+import functools
 import statistics
 import time
 from pathlib import Path
@@ -43,6 +45,17 @@ def _timed(fn, *args, repeats: int) -> tuple[float, float]:
     return compile_s, statistics.median(runs)
 
 
+def osc_torques(env, n: int, state) -> jax.Array:
+    """[n, batch, nv] torques the OSC applies over ``n`` physics steps from ``state``."""
+    step = jax.vmap(env._physics_step, in_axes=(0, 0, None, None))
+    zero_null = jnp.zeros(env.model.nv)
+
+    def body(data, _):
+        return step(data, state.info["fruit_pos"], zero_null, env.default_params())
+
+    return jax.lax.scan(body, state.data, None, n)[1]
+
+
 def measure(batch: int, repeats: int) -> dict:
     """One row: raw and env physics steps per second at ``batch`` envs."""
     env = mjx_harvest.make("harvest")
@@ -52,32 +65,24 @@ def measure(batch: int, repeats: int) -> dict:
     n = env.substeps
     model = env.model
 
-    def raw(data):
+    step = jax.vmap(mjx.step, in_axes=(None, 0))
+
+    def raw_still(data):
         ctrl = jax.vmap(gravity_torque, in_axes=(None, 0))(model, data)
-        step = jax.vmap(mjx.step, in_axes=(None, 0))
+        return jax.lax.scan(lambda d, _: (step(model, d.replace(ctrl=ctrl)), None), data, None, n)[0]
 
-        def body(d, _):
-            return step(model, d.replace(ctrl=ctrl)), None
+    def raw_replay(data, torques):
+        return jax.lax.scan(lambda d, tau: (step(model, d.replace(ctrl=tau)), None), data, torques)[0]
 
-        return jax.lax.scan(body, data, None, n)[0]
-
-    def osc_physics(data):
-        step = jax.vmap(env._physics_step, in_axes=(0, 0, None, None))
-        zero_null = jnp.zeros(env.model.nv)
-
-        def body(d, _):
-            return step(d, state.info["fruit_pos"], zero_null, env.default_params())[0], None
-
-        return jax.lax.scan(body, data, None, n)[0]
-
-    raw_compile_s, raw_s = _timed(raw, state.data, repeats=repeats)
-    _, osc_s = _timed(osc_physics, state.data, repeats=repeats)
+    torques = jax.jit(functools.partial(osc_torques, env, n))(state)
+    raw_compile_s, raw_s = _timed(raw_replay, state.data, torques, repeats=repeats)
+    _, still_s = _timed(raw_still, state.data, repeats=repeats)
     env_compile_s, env_s = _timed(batched.step, state, action, repeats=repeats)
     return {
         "batch": batch,
         "raw_mjx_steps_per_s": batch * n / raw_s,
         "env_physics_steps_per_s": batch * n / env_s,
-        "osc_physics_steps_per_s": batch * n / osc_s,
+        "raw_still_steps_per_s": batch * n / still_s,
         "env_over_raw": raw_s / env_s,
         "compile_s": env_compile_s,
         "raw_compile_s": raw_compile_s,
@@ -94,10 +99,10 @@ def main(batches: tuple[int, ...] = (1024, 4096, 16384, 65536), repeats: int = 3
         console.print(rows[-1])
         write_json(out, {**provenance(), "physics_steps_per_call": 500, "rows": rows})
     table = Table(title=f"harvest physics steps/s ({provenance()['device']})")
-    for col in ("batch", "raw mjx.step/s", "OSC+step/s", "env step/s", "env/raw", "compile s"):
+    for col in ("batch", "raw mjx.step/s", "raw, arm still", "env step/s", "env/raw", "compile s"):
         table.add_column(col, justify="right")
     for r in rows:
-        table.add_row(str(r["batch"]), f"{r['raw_mjx_steps_per_s']:,.0f}", f"{r['osc_physics_steps_per_s']:,.0f}",
+        table.add_row(str(r["batch"]), f"{r['raw_mjx_steps_per_s']:,.0f}", f"{r['raw_still_steps_per_s']:,.0f}",
                       f"{r['env_physics_steps_per_s']:,.0f}",
                       f"{r['env_over_raw']:.0%}", f"{r['compile_s']:.1f}")
     console.print(table)

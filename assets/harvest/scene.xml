@@ -6,6 +6,10 @@
      other. -->
 <mujoco model="harvest">
   <include file="../fr3/fr3.xml"/>
+  <!-- Few solver iterations, as the Menagerie's MJX FR3 model: with at most 8 contacts and
+       the arm's joint limits and friction the Newton solver converges in a few; the default
+       (100) lets one hard env hold a whole batch in MJX's solver loop. -->
+  <option iterations="3" ls_iterations="5"/>
   <custom>
     <!-- MJX keeps only the 8 most penetrating of the ~230 candidate contacts: any
          penetration is still among them (the episode ends on it), and the constraint solver
