@@ -4,8 +4,8 @@ Under ``vmap`` over thousands of envs, ``jnp.linalg`` and ``jax.scipy.linalg`` c
 7 x 7 or 3 x 3 matrices become batched LAPACK / cuBLAS calls (getrf, potrf, trsm), which
 on a GPU cost far more than the arithmetic. Written out entry by entry for a fixed, small
 size, the same algorithms become a few dozen elementwise operations that XLA fuses with
-the rest of the step. Measured on an H100 with the harvest env (benchmarks/harvest_speed.py):
-the batched triangular solves made the OSC cost four times a whole ``mjx.step``.
+the rest of the step. (Their gain on a GPU is still to be measured; the tests check them
+against numpy.)
 """
 
 import jax

@@ -130,3 +130,9 @@ class Batched(Wrapper):
 
     def step(self, state: State, action: jax.Array) -> State:
         return jax.vmap(self.env.step)(state, action)
+
+
+def training_env(env: Env, num_envs: int) -> Batched:
+    """``num_envs`` copies of ``env`` side by side, each starting anew when it ends: what the
+    learners step."""
+    return Batched(AutoReset(env), num_envs)

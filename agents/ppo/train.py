@@ -39,7 +39,7 @@ from mjx_harvest.agents.running_stats import RunningStats, init_stats, normalize
 from mjx_harvest.config import TaskConfig, require
 from mjx_harvest.env import Env, State
 from mjx_harvest.evaluate import make_evaluate
-from mjx_harvest.wrappers import AutoReset, Batched
+from mjx_harvest.wrappers import training_env
 
 ProgressFn = Callable[[jax.Array, dict[str, jax.Array]], None]
 
@@ -152,11 +152,6 @@ class Transition:
     episode_return: jax.Array
 
 
-def make_training_env(env: Env, num_envs: int) -> Env:
-    """``env`` batched ``num_envs`` times, auto-resetting."""
-    return Batched(AutoReset(env), num_envs)
-
-
 def make_networks(config: PPOConfig, env: Env) -> PPONetworks:
     """PPO networks for ``env``'s sizes and ``config.hidden``."""
     if env.num_agents != 1:
@@ -190,7 +185,7 @@ def init(
     optimizer = make_optimizer(config) if optimizer is None else optimizer
     key, key_params, key_env = jax.random.split(key, 3)
     params = networks.init(key_params)
-    env_state = make_training_env(env, config.num_envs).reset(key_env)
+    env_state = training_env(env, config.num_envs).reset(key_env)
     obs_stats = init_stats(env.observation_size)
     if config.normalize_obs:
         obs_stats = update_stats(obs_stats, env_state.obs)
@@ -234,7 +229,7 @@ def _env_step(
 
 def rollout(config: PPOConfig, env: Env, networks: PPONetworks, train_state: TrainState) -> tuple[TrainState, Transition]:
     """``unroll_length`` steps of all ``num_envs`` envs: the new state and a [T, B] Transition."""
-    batched_env = make_training_env(env, config.num_envs)
+    batched_env = training_env(env, config.num_envs)
     key, key_steps = jax.random.split(train_state.key)
     step = functools.partial(_env_step, networks, batched_env, train_state.params, train_state.obs_stats)
     carry = (train_state.env_state, train_state.episode_return)

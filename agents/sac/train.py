@@ -33,7 +33,7 @@ from mjx_harvest.agents.sac.networks import Params, SACNetworks, make_inference_
 from mjx_harvest.config import TaskConfig, require
 from mjx_harvest.env import Env, State
 from mjx_harvest.evaluate import make_evaluate
-from mjx_harvest.wrappers import AutoReset, Batched
+from mjx_harvest.wrappers import training_env
 
 Metrics = dict[str, jax.Array]
 
@@ -107,11 +107,6 @@ class TrainState:
     update_steps: jax.Array
 
 
-def make_training_env(env: Env, num_envs: int) -> Env:
-    """``Batched(AutoReset(env), num_envs)``: what ``collect`` steps."""
-    return Batched(AutoReset(env), num_envs)
-
-
 @dataclasses.dataclass(frozen=True)
 class SACSetup:
     """The static pieces the train functions share (built once, on the host)."""
@@ -131,7 +126,7 @@ def make_setup(config: SACConfig, env: Env) -> SACSetup:
     networks = make_sac_networks(env.observation_size, env.action_size, config.hidden)
     clipped_adam = optax.chain(optax.clip_by_global_norm(config.grad_clip_norm),
                                optax.adam(config.learning_rate))
-    return SACSetup(config=config, env=make_training_env(env, config.num_envs), networks=networks,
+    return SACSetup(config=config, env=training_env(env, config.num_envs), networks=networks,
                     actor_optimizer=clipped_adam, critic_optimizer=clipped_adam,
                     alpha_optimizer=optax.adam(config.learning_rate),
                     target_entropy=-float(env.action_size))
