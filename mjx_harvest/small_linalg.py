@@ -14,6 +14,7 @@ import jax.numpy as jnp
 
 def cholesky(a: jax.Array) -> jax.Array:
     """Lower-triangular L [n, n] with L L^T = a, for a small symmetric positive-definite a."""
+    a = jnp.asarray(a)
     n = a.shape[0]
     rows = [[jnp.zeros((), a.dtype)] * n for _ in range(n)]
     for j in range(n):
