@@ -92,7 +92,12 @@ def _random_states(mm: mujoco.MjModel, site_id: int, n: int, seed: int) -> dict:
     assert np.all(mm.jnt_type == mujoco.mjtJoint.mjJNT_HINGE) and np.all(mm.jnt_limited)
     rng = np.random.default_rng(seed)
     lo, hi = mm.jnt_range[:, 0], mm.jnt_range[:, 1]
-    q = rng.uniform(lo, hi, size=(n, mm.nq))
+    return _states_at(mm, site_id, rng.uniform(lo, hi, size=(n, mm.nq)), rng)
+
+
+def _states_at(mm: mujoco.MjModel, site_id: int, q: np.ndarray, rng: np.random.Generator) -> dict:
+    """States at configurations q [n, nq] with random velocities, targets, null torques, gains."""
+    n = q.shape[0]
     x = np.stack([_site_pos(mm, site_id, qi) for qi in q])
     return dict(
         q=q,
@@ -143,15 +148,7 @@ def _singular_states(mm: mujoco.MjModel, site_id: int, n: int, seed: int) -> dic
     dirs = rng.normal(size=(n - 2, mm.nq))
     dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
     dq = dirs * 10.0 ** rng.uniform(-8.0, -1.0, size=(n - 2, 1))
-    q = np.concatenate([q_sing[None], q_up[None], q_sing + dq])
-    x = np.stack([_site_pos(mm, site_id, qi) for qi in q])
-    return dict(
-        q=q,
-        qvel=rng.normal(0.0, 1.0, size=(n, mm.nv)),
-        x_des=x + rng.normal(0.0, X_DES_STD, size=(n, 3)),
-        tau_null=rng.normal(0.0, TAU_NULL_STD, size=(n, mm.nv)),
-        kp=rng.uniform(*KP_RANGE, size=n),
-    )
+    return _states_at(mm, site_id, np.concatenate([q_sing[None], q_up[None], q_sing + dq]), rng)
 
 
 # ----------------------------------------------------------------------------- numpy reference
