@@ -30,8 +30,9 @@ def zero_action(action_size: int):
 
 
 def baselines(action_size: int) -> dict[str, Baseline]:
-    """The baselines by name."""
+    """The baselines by name; they share one policy, so one compiled evaluation serves both."""
+    zero = zero_action(action_size)
     return {
-        "osc": Baseline(zero_action(action_size), {}),
-        "gravity": Baseline(zero_action(action_size), {"kp": 0.0, "kd": 0.0}),
+        "osc": Baseline(zero, {}),
+        "gravity": Baseline(zero, {"kp": 0.0, "kd": 0.0}),
     }

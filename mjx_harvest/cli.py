@@ -14,20 +14,14 @@ from rich.progress import Progress
 
 from mjx_harvest import registry
 from mjx_harvest.compile_cache import enable_compile_cache
+from mjx_harvest.envs import harvest_baselines, harvest_table
 from mjx_harvest.evaluate import make_evaluate
 from mjx_harvest.overrides import parse_overrides
 
 console = Console()
 
-
-def _harvest_baselines(env):
-    from mjx_harvest.envs import harvest_baselines
-
-    return harvest_baselines.baselines(env.action_size)
-
-
 # Per task: the baseline policies ``eval --policy`` knows.
-TASK_BASELINES = {"harvest": _harvest_baselines}
+TASK_BASELINES = {"harvest": lambda env: harvest_baselines.baselines(env.action_size)}
 
 
 def evaluate(
@@ -58,32 +52,31 @@ def evaluate(
     if unknown:
         raise SystemExit(f"unknown policy {', '.join(map(repr, unknown))} for {task}; choose from {', '.join(known)}")
     enable_compile_cache()
-    from mjx_harvest.envs import harvest_table
-
-    rows = {}
-    for name in policy:
-        rows[name] = _run_baseline(env, name, known[name], episodes, seed)
+    rows = _run_baselines(env, {name: known[name] for name in policy}, episodes, seed)
     harvest_table.print_table(rows, console)
     out = out or Path("benchmarks") / "results" / f"{task}_table.json"
     harvest_table.update_results(out, rows, episodes)
     console.print(f"wrote {out}")
 
 
-def _run_baseline(env, name, baseline, episodes, seed):
-    from mjx_harvest.envs import harvest_table
-
-    params = env.default_params().replace(**baseline.param_overrides)
+def _run_baselines(env, chosen: dict, episodes: int, seed: int) -> dict[str, dict]:
+    """A results row per baseline; baselines that share a policy share its compiled run."""
+    rows, compiled = {}, {}
     with Progress(console=console, transient=True) as progress:
-        bar = progress.add_task(f"{name}: compiling + {episodes} episodes", total=env.episode_length)
-        on_step = lambda i: progress.update(bar, completed=int(i))  # noqa: E731
-        run = jax.jit(make_evaluate(env, baseline.policy, episodes, on_step))
-        start = time.perf_counter()
-        totals = jax.block_until_ready(run(jax.random.PRNGKey(seed), params))
-    row = harvest_table.summarise(totals)
-    row["wall_clock_s"] = time.perf_counter() - start
-    if row["nan_action_episodes"]:
-        console.print(f"[red]{name}: {row['nan_action_episodes']} episodes had NaN actions (replaced by 0)")
-    return row
+        current = {}
+        on_step = lambda i: progress.update(current["bar"], completed=int(i))  # noqa: E731
+        for name, baseline in chosen.items():
+            current["bar"] = progress.add_task(f"{name}: {episodes} episodes", total=env.episode_length)
+            key = id(baseline.policy)
+            if key not in compiled:
+                compiled[key] = jax.jit(make_evaluate(env, baseline.policy, episodes, on_step))
+            params = env.default_params().replace(**baseline.param_overrides)
+            start = time.perf_counter()
+            totals = jax.block_until_ready(compiled[key](jax.random.PRNGKey(seed), params))
+            rows[name] = {**harvest_table.summarise(totals), "wall_clock_s": time.perf_counter() - start}
+            if rows[name]["nan_action_episodes"]:
+                console.print(f"[red]{name}: {rows[name]['nan_action_episodes']} episodes had NaN actions (replaced by 0)")
+    return rows
 
 
 def main() -> None:
