@@ -1,8 +1,8 @@
 """Harvest env physics throughput against raw ``mjx.step`` of the same model.
 
-For each batch size: one compiled program runs one agent step of the env (500 physics
-steps, each with the OSC, torque clipping, contact check and energy); the baseline runs
-500 raw ``mjx.step`` calls of the same model replaying the torques the OSC applied, so
+For each batch size: one compiled program runs one agent step of the env (``--physics-steps``
+physics steps, each with the OSC, torque clipping, contact check and energy); the baseline runs
+as many raw ``mjx.step`` calls of the same model replaying the torques the OSC applied, so
 that both integrate the same motion (MJX's constraint solver works harder on a moving arm
 than on a still one); a third program holds the arm still with the torques at g(q0), for
 scale. Compile times are those of the env step and of the raw replay. Both are timed after
@@ -56,9 +56,9 @@ def osc_torques(env, n: int, state) -> jax.Array:
     return jax.lax.scan(body, state.data, None, n)[1]
 
 
-def measure(batch: int, repeats: int) -> dict:
-    """One row: raw and env physics steps per second at ``batch`` envs."""
-    env = mjx_harvest.make("harvest")
+def measure(batch: int, repeats: int, physics_steps: int) -> dict:
+    """One row: raw and env physics steps per second at ``batch`` envs, ``physics_steps`` per call."""
+    env = mjx_harvest.make("harvest", control_dt_s=physics_steps * 0.001)
     batched = Batched(env, batch)
     state = jax.jit(batched.reset)(jax.random.PRNGKey(0))
     action = jnp.zeros((batch, env.action_size))
@@ -89,15 +89,19 @@ def measure(batch: int, repeats: int) -> dict:
     }
 
 
-def main(batches: tuple[int, ...] = (1024, 4096, 16384, 65536), repeats: int = 3,
+def main(batches: tuple[int, ...] = (1024, 4096, 16384, 65536), repeats: int = 3, physics_steps: int = 100,
          out: Path = Path("benchmarks/results/harvest_speed.json")) -> None:
-    """Measures every batch size in ``batches`` and writes the JSON after each."""
+    """Measures every batch size in ``batches`` and writes the JSON after each.
+
+    ``physics_steps`` per timed call (the env's agent period is set to match; 500 in the
+    task's default) keeps the largest batches within a few seconds a call.
+    """
     console = Console()
     rows = []
     for batch in batches:
-        rows.append(measure(batch, repeats))
+        rows.append(measure(batch, repeats, physics_steps))
         console.print(rows[-1])
-        write_json(out, {**provenance(), "physics_steps_per_call": 500, "rows": rows})
+        write_json(out, {**provenance(), "physics_steps_per_call": physics_steps, "rows": rows})
     table = Table(title=f"harvest physics steps/s ({provenance()['device']})")
     for col in ("batch", "raw mjx.step/s", "raw, arm still", "env step/s", "env/raw", "compile s"):
         table.add_column(col, justify="right")
