@@ -8,22 +8,22 @@ import pytest
 from jax.scipy.stats import norm as scipy_norm
 
 import mjx_harvest
-from mjx_harvest.agents.ppo import PPOConfig, make_inference_fn, make_train, make_train_chunk, policy_params
+from mjx_harvest.agents.ppo import PPOConfig, make_chunked, make_inference_fn, make_train, policy_params
 from mjx_harvest.agents.ppo.losses import clipped_surrogate, compute_gae, value_loss
 from mjx_harvest.agents.ppo.networks import gaussian_entropy, gaussian_log_prob
-from mjx_harvest.agents.ppo.train import make_networks, make_policy, rollout
+from mjx_harvest.agents.ppo.train import evaluate_policy, make_networks, rollout
 from mjx_harvest.agents.running_stats import update_stats
 from mjx_harvest.config import ConfigError
-from mjx_harvest.evaluate import make_evaluate
 
 # Learns point_reach on 2 cores in about 2 s per seed (200k env steps, 390 train steps); 10
 # seeds tried reached eval returns from -3.7 to -7.7 (random policy about -50, good about -4).
 LEARN = dict(num_envs=32, unroll_length=16, num_minibatches=4, update_epochs=4, learning_rate=3e-4,
-             gamma=0.99, gae_lambda=0.95, hidden=(64, 64), total_env_steps=200_000, eval_episodes=32)
+             gamma=0.99, gae_lambda=0.95, hidden=(64, 64), total_env_steps=200_000, eval_episodes=32,
+             chunk_train_steps=39)
 LEARN_THRESHOLD = -12.0
 # A small config for the tests that only exercise the machinery.
 TINY = dict(num_envs=4, unroll_length=8, num_minibatches=2, update_epochs=1, hidden=(16, 16),
-            total_env_steps=64, eval_episodes=4)
+            total_env_steps=64, eval_episodes=4, chunk_train_steps=2)
 
 
 @pytest.fixture(scope="module")
@@ -89,44 +89,46 @@ def test_learns_point_reach_on_two_seeds(env):
     train = jax.jit(jax.vmap(make_train(config, env)))
     train_state, metrics = train(jax.random.split(jax.random.PRNGKey(0), 2))
     assert metrics["eval_return"].shape == (2,)
-    assert metrics["loss"].shape == (2, config.num_train_steps)
-    assert metrics["approx_kl"].shape == (2, config.num_train_steps)
+    chunks = -(-config.num_train_steps // config.chunk_train_steps)  # 390 steps: 10 of 39
+    assert metrics["loss"].shape == (2, chunks) and metrics["approx_kl"].shape == (2, chunks)
     assert train_state.train_steps.shape == (2,) and list(train_state.train_steps) == [config.num_train_steps] * 2
     eval_return = np.asarray(metrics["eval_return"])
     assert np.all(eval_return > LEARN_THRESHOLD), eval_return
     assert eval_return[0] != eval_return[1]  # the seeds really differ
-    # Training returns of finished episodes improve from the first to the last ones.
+    # Training returns of finished episodes improve from the first chunk to the last.
     for seed in range(2):
         returns = np.asarray(metrics["episode_return"][seed])
-        finished = returns[~np.isnan(returns)]
-        assert finished[-3:].mean() > finished[:3].mean() + 10, finished
+        assert returns[-1] > returns[0] + 10, returns
     # The bar means something: the untrained deterministic policy is far below it.
-    networks = make_networks(config, env)
-    init_fn, _ = make_train_chunk(config, env)
-    untrained = make_policy(networks, policy_params(init_fn(jax.random.PRNGKey(0))))
-    scores = jax.jit(make_evaluate(env, untrained, config.eval_episodes))(jax.random.PRNGKey(1))["score"]
+    untrained = make_chunked(config, env).init(jax.random.PRNGKey(0))
+    scores = jax.jit(evaluate_policy, static_argnums=(0, 1))(config, env, untrained, jax.random.PRNGKey(1))
     assert float(scores.mean()) < LEARN_THRESHOLD - 15
 
 
-def test_chunk_traces_once_and_reports_progress(env):
-    config = PPOConfig().validated(**TINY)
-    progress = []
-    init_fn, chunk_fn = make_train_chunk(config, env, on_progress=lambda step, m: progress.append(int(step)))
+def test_chunk_traces_once(env):
+    chunked = make_chunked(PPOConfig().validated(**TINY), env)
     traces = []
 
-    def counted(train_state, n_steps):
-        traces.append(n_steps)
-        return chunk_fn(train_state, n_steps)
+    def counted(train_state):
+        traces.append(1)
+        return chunked.chunk(train_state)
 
-    chunk = jax.jit(counted, static_argnums=1)
-    state, metrics = chunk(init_fn(jax.random.PRNGKey(0)), 2)
-    state, metrics = chunk(state, 2)
-    jax.block_until_ready(state)
+    chunk = jax.jit(counted)
+    state, row = chunk(chunked.init(jax.random.PRNGKey(0)))
+    state, row = chunk(state)
+    assert len(traces) == 1
+    assert int(state.train_steps) == 4 and int(row["train_steps"]) == 4
+    assert int(row["env_steps"]) == 4 * TINY["num_envs"] * TINY["unroll_length"]
+    assert row["loss"].shape == () and np.isfinite(row["loss"])
+
+
+def test_whole_run_reports_progress_from_inside(env):
+    config = PPOConfig().validated(**{**TINY, "total_env_steps": 5 * 32})  # 5 steps: chunks 2, 2, 1
+    progress = []
+    _, metrics = jax.jit(make_train(config, env, lambda steps, row: progress.append(int(steps))))(
+        jax.random.PRNGKey(0))
     jax.effects_barrier()
-    assert traces == [2]
-    assert int(state.train_steps) == 4 and int(state.env_steps) == 4 * config.batch_size
-    assert metrics["loss"].shape == (2,) and np.all(np.isfinite(metrics["loss"]))
-    assert progress == [1, 2, 3, 4]
+    assert progress == [64, 128, 160] and metrics["loss"].shape == (3,)
 
 
 def test_bad_config_names_the_field():
@@ -144,8 +146,7 @@ def test_bad_config_names_the_field():
 def test_rollout_separates_truncation_from_termination():
     env = mjx_harvest.make("point_reach", episode_steps=3)
     config = PPOConfig().validated(**{**TINY, "unroll_length": 7})
-    init_fn, _ = make_train_chunk(config, env)
-    state = init_fn(jax.random.PRNGKey(0))
+    state = make_chunked(config, env).init(jax.random.PRNGKey(0))
     networks = make_networks(config, env)
     _, transitions = rollout(config, env, networks, state)
     assert transitions.obs.shape == (7, 4, 4) and transitions.action.shape == (7, 4, 2)
@@ -162,8 +163,7 @@ def test_rollout_separates_truncation_from_termination():
 def test_inference_fn_folds_in_normalisation(env):
     config = PPOConfig().validated(**TINY)
     networks = make_networks(config, env)
-    init_fn, _ = make_train_chunk(config, env)
-    params = policy_params(init_fn(jax.random.PRNGKey(0)))
+    params = policy_params(make_chunked(config, env).init(jax.random.PRNGKey(0)))
     stats = update_stats(params.obs_stats, jax.random.normal(jax.random.PRNGKey(1), (100, 4)) * 3.0 + 5.0)
     params = params.replace(obs_stats=stats)
     obs = jnp.array([[5.0, 2.0, 8.0, 5.0]])

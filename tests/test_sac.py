@@ -15,7 +15,7 @@ from mjx_harvest.agents.sac import losses, replay
 from mjx_harvest.agents.sac.networks import (
     SACNetworks, make_inference_fn, make_sac_networks, sample_tanh_gaussian, tanh_gaussian_log_prob)
 from mjx_harvest.agents.sac.train import (
-    SACConfig, collect, evaluate_policy, init, make_setup, make_train, make_train_chunk)
+    SACConfig, collect, evaluate_policy, init, make_chunked, make_setup, make_train)
 from mjx_harvest.env import Env, State
 
 # ---------------------------------------------------------------------------------------
@@ -290,15 +290,15 @@ def test_vmap_over_seeds(point_reach):
 def test_chunk_traces_once(point_reach):
     config = SACConfig().validated(num_envs=4, total_env_steps=400, buffer_size=64, batch_size=8,
                                    hidden=(8, 8), learning_starts=8, chunk_train_steps=3)
-    init_fn, chunk_fn = make_train_chunk(config, point_reach)
+    chunked = make_chunked(config, point_reach)
     traces = []
 
     def counted(ts):
         traces.append(1)
-        return chunk_fn(ts)
+        return chunked.chunk(ts)
 
     chunk = jax.jit(counted)
-    ts = jax.jit(init_fn)(jax.random.PRNGKey(0))
+    ts = jax.jit(chunked.init)(jax.random.PRNGKey(0))
     ts, _ = chunk(ts)
     ts, metrics = chunk(ts)
     assert int(ts.env_steps) == 24 and int(ts.update_steps) > 0

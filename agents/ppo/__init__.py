@@ -6,18 +6,20 @@
 
 from mjx_harvest.agents.ppo.losses import clipped_surrogate, compute_gae, ppo_loss
 from mjx_harvest.agents.ppo.networks import PPONetworks, make_inference_fn, make_ppo_networks
-from mjx_harvest.agents.ppo.train import PPOConfig, TrainState, make_train, make_train_chunk, policy_params
+from mjx_harvest.agents.ppo.train import (
+    PPOConfig, TrainState, deterministic_policy, make_chunked, make_train, policy_params)
 
 __all__ = [
     "PPOConfig",
     "PPONetworks",
     "TrainState",
+    "deterministic_policy",
     "clipped_surrogate",
     "compute_gae",
     "make_inference_fn",
     "make_ppo_networks",
     "make_train",
-    "make_train_chunk",
+    "make_chunked",
     "policy_params",
     "ppo_loss",
 ]

@@ -1,15 +1,15 @@
-"""PPO training: ``init / rollout / update / train_step / make_train``.
+"""PPO training: ``init / rollout / update / train_step / make_chunked / make_train``.
 
 ``make_train(config, env)`` returns a pure ``train(key)``: ``jax.jit(train)`` is the whole run
 as one XLA program and ``jax.vmap(train)`` over keys trains several seeds at once.
-``make_train_chunk(config, env)`` gives the same train steps as ``(init_fn, chunk_fn)`` for a
-host loop that checkpoints between chunks::
+``make_chunked(config, env)`` gives the same train steps in chunks of
+``chunk_train_steps`` for a host loop that checkpoints between chunks::
 
-    init_fn, chunk_fn = make_train_chunk(config, env)
-    chunk = jax.jit(chunk_fn, static_argnums=1)
-    state = init_fn(key)
+    chunked = make_chunked(config, env)
+    chunk = jax.jit(chunked.chunk)
+    state = chunked.init(key)
     for _ in range(10):
-        state, metrics = chunk(state, 50)  # compiled once
+        state, row = chunk(state)  # compiled once
         ...  # checkpoint ``state`` with orbax
 
 Episode ends: ``done`` from the env, split into time-limit truncations (bootstrapped from
@@ -35,14 +35,12 @@ from mjx_harvest.agents.ppo.networks import (
     make_ppo_networks,
     sample_action,
 )
+from mjx_harvest.agents import chunks
 from mjx_harvest.agents.running_stats import RunningStats, init_stats, normalize, update_stats
 from mjx_harvest.config import TaskConfig, require
 from mjx_harvest.env import Env, State
 from mjx_harvest.evaluate import make_evaluate
 from mjx_harvest.wrappers import training_env
-
-ProgressFn = Callable[[jax.Array, dict[str, jax.Array]], None]
-
 
 @dataclasses.dataclass(frozen=True)
 class PPOConfig(TaskConfig):
@@ -67,6 +65,7 @@ class PPOConfig(TaskConfig):
     hidden: tuple[int, ...] = (64, 64)  # widths of both the policy's and the value's hidden layers
     init_log_std: float = 0.0
     eval_episodes: int = 16
+    chunk_train_steps: int = 50  # train steps per chunk: progress and checkpoint interval
 
     def __post_init__(self):
         self.check()
@@ -82,7 +81,8 @@ class PPOConfig(TaskConfig):
         return self.total_env_steps // self.batch_size
 
     def check(self) -> None:
-        for name in ("num_envs", "unroll_length", "num_minibatches", "update_epochs", "eval_episodes"):
+        for name in ("num_envs", "unroll_length", "num_minibatches", "update_epochs", "eval_episodes",
+                     "chunk_train_steps"):
             require(getattr(self, name) >= 1, name, ">= 1", getattr(self, name))
         for name in ("learning_rate", "clip_eps", "value_coef", "max_grad_norm"):
             require(getattr(self, name) > 0, name, "> 0", getattr(self, name))
@@ -312,12 +312,10 @@ def update(
 
 
 def episode_metrics(transitions: Transition) -> dict[str, jax.Array]:
-    """``episode_return``: mean return of the episodes that ended in the rollout (NaN if
-    none did); ``episodes``: how many ended."""
+    """``returns_sum``: summed returns of the episodes that ended in the rollout;
+    ``episodes``: how many ended."""
     ended = jnp.maximum(transitions.termination, transitions.truncation)
-    count = ended.sum()
-    mean = (transitions.episode_return * ended).sum() / jnp.maximum(count, 1.0)
-    return {"episode_return": jnp.where(count > 0, mean, jnp.nan), "episodes": count}
+    return {"returns_sum": (transitions.episode_return * ended).sum(), "episodes": ended.sum()}
 
 
 def train_step(
@@ -329,66 +327,48 @@ def train_step(
         train_state, transitions = rollout(config, env, networks, train_state)
         train_state, metrics = update(config, networks, optimizer, train_state, transitions)
         train_state = train_state.replace(train_steps=train_state.train_steps + 1)
-        metrics = {**metrics, **episode_metrics(transitions), "env_steps": train_state.env_steps}
-        return train_state, metrics
+        return train_state, {**metrics, **episode_metrics(transitions)}
 
     return step
 
 
-def make_train_chunk(
-    config: PPOConfig, env: Env, on_progress: ProgressFn | None = None
-) -> tuple[Callable[[jax.Array], TrainState], Callable[[TrainState, int], tuple[TrainState, dict[str, jax.Array]]]]:
-    """``(init_fn(key) -> TrainState, chunk_fn(train_state, n_steps) -> (train_state, metrics))``.
+def _counters(train_state: TrainState) -> dict[str, jax.Array]:
+    return {"env_steps": train_state.env_steps, "train_steps": train_state.train_steps}
 
-    ``chunk_fn`` runs ``n_steps`` (static) train steps in a ``lax.scan``; metrics are
-    [n_steps] per train step. Jit it as ``jax.jit(chunk_fn, static_argnums=1)``.
-    ``on_progress(train_steps, metrics)``, if given, is called after every train step from
-    inside the compiled program (``jax.debug.callback``).
-    """
+
+def deterministic_policy(config: PPOConfig, env: Env, train_state: TrainState) -> Callable[[jax.Array], jax.Array]:
+    """``act(obs [..., obs]) -> action [..., act]``: the clipped mean of ``train_state``'s
+    policy, with the observation statistics folded in."""
+    act = make_inference_fn(make_networks(config, env))
+    params = policy_params(train_state)
+    return lambda obs: act(params, obs, jax.random.PRNGKey(0), True)
+
+
+def evaluate_policy(config: PPOConfig, env: Env, train_state: TrainState, key: jax.Array) -> jax.Array:
+    """Returns [eval_episodes] of the deterministic policy on ``env``."""
+    act = deterministic_policy(config, env, train_state)
+    return make_evaluate(env, lambda state: act(state.obs), config.eval_episodes)(key)["score"]
+
+
+def make_chunked(config: PPOConfig, env: Env) -> chunks.Chunked:
+    """The run in chunks of ``config.chunk_train_steps`` train steps (``chunks.Chunked``).
+    Chunk rows: ``chunks.summarise``'s of the update metrics (``loss``, ``policy_loss``,
+    ``value_loss``, ``entropy``, ``approx_kl``, ``clip_fraction``, ``grad_norm``), plus
+    ``env_steps`` and ``train_steps`` so far."""
     networks = make_networks(config, env)
     optimizer = make_optimizer(config)
-    one_step = train_step(config, env, networks, optimizer)
-
-    def init_fn(key: jax.Array) -> TrainState:
-        return init(config, env, key, networks, optimizer)
-
-    def chunk_fn(train_state: TrainState, n_steps: int) -> tuple[TrainState, dict[str, jax.Array]]:
-        def body(state, _):
-            state, metrics = one_step(state)
-            if on_progress is not None:
-                jax.debug.callback(on_progress, state.train_steps, metrics)
-            return state, metrics
-
-        return jax.lax.scan(body, train_state, None, n_steps)
-
-    return init_fn, chunk_fn
-
-
-def make_policy(networks: PPONetworks, params: PolicyParams) -> Callable[[State], jax.Array]:
-    """The deterministic batched policy ``state -> actions [batch, act]`` for ``make_evaluate``."""
-    act = make_inference_fn(networks)
-    return lambda state: act(params, state.obs, jax.random.PRNGKey(0), True)
+    step = train_step(config, env, networks, optimizer)
+    return chunks.Chunked(
+        init=functools.partial(init, config, env, networks=networks, optimizer=optimizer),
+        chunk=chunks.scan_chunk(step, _counters, config.chunk_train_steps),
+        make_chunk=lambda n: chunks.scan_chunk(step, _counters, n),
+        evaluate=functools.partial(evaluate_policy, config, env),
+        num_train_steps=config.num_train_steps, chunk_train_steps=config.chunk_train_steps)
 
 
 def make_train(
-    config: PPOConfig, env: Env, on_progress: ProgressFn | None = None
+    config: PPOConfig, env: Env, on_progress: chunks.ProgressFn | None = None
 ) -> Callable[[jax.Array], tuple[TrainState, dict[str, jax.Array]]]:
-    """A pure ``train(key) -> (train_state, metrics)`` of ``config.num_train_steps`` steps.
-
-    Metrics: every train-step metric as [num_train_steps] (``episode_return``, ``loss``,
-    ``policy_loss``, ``value_loss``, ``entropy``, ``approx_kl``, ``clip_fraction``,
-    ``grad_norm``, ``episodes``, ``env_steps``), and ``eval_return`` [], the mean return of
-    ``config.eval_episodes`` episodes of the final deterministic policy (``eval_returns``
-    [eval_episodes] each episode's).
-    """
-    init_fn, chunk_fn = make_train_chunk(config, env, on_progress)
-    networks = make_networks(config, env)
-
-    def train(key: jax.Array) -> tuple[TrainState, dict[str, jax.Array]]:
-        key, key_eval = jax.random.split(key)
-        train_state, metrics = chunk_fn(init_fn(key), config.num_train_steps)
-        policy = make_policy(networks, policy_params(train_state))
-        scores = make_evaluate(env, policy, config.eval_episodes)(key_eval)["score"]
-        return train_state, {**metrics, "eval_return": scores.mean(), "eval_returns": scores}
-
-    return train
+    """A pure ``train(key) -> (train_state, metrics)`` of ``config.num_train_steps`` steps,
+    then ``eval_episodes`` deterministic episodes (see ``chunks.make_train``)."""
+    return chunks.make_train(make_chunked(config, env), on_progress)

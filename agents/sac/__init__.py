@@ -3,7 +3,7 @@
 ``networks`` (tanh-Gaussian actor, twin Q critics, inference function), ``losses`` (soft
 Bellman critic loss, actor and temperature losses, Polyak update), ``replay`` (a ring
 buffer that lives on the device) and ``train`` (``SACConfig``, ``init``, ``collect``,
-``update``, ``train_step``, ``make_train_chunk``, ``make_train``).
+``update``, ``train_step``, ``make_chunked``, ``make_train``).
 
 >>> from mjx_harvest.agents.sac import SACConfig, make_train
 >>> train = make_train(SACConfig().validated(total_env_steps=20_000), env)
@@ -11,14 +11,15 @@ buffer that lives on the device) and ``train`` (``SACConfig``, ``init``, ``colle
 """
 
 from mjx_harvest.agents.sac.networks import SACNetworks, make_inference_fn, make_sac_networks
-from mjx_harvest.agents.sac.train import SACConfig, TrainState, make_train, make_train_chunk
+from mjx_harvest.agents.sac.train import SACConfig, TrainState, deterministic_policy, make_chunked, make_train
 
 __all__ = [
     "SACConfig",
     "SACNetworks",
     "TrainState",
+    "deterministic_policy",
     "make_inference_fn",
     "make_sac_networks",
     "make_train",
-    "make_train_chunk",
+    "make_chunked",
 ]

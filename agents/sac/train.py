@@ -1,4 +1,4 @@
-"""SAC training: ``init / collect / update / train_step / make_train_chunk / make_train``.
+"""SAC training: ``init / collect / update / train_step / make_chunked / make_train``.
 
 One *train step* steps all ``num_envs`` envs once (adding ``num_envs`` transitions to the
 replay buffer) and then makes ``updates_per_step`` gradient updates (critic, actor,
@@ -9,9 +9,9 @@ that, actions are uniform in [-1, 1]. A *chunk* is ``chunk_train_steps`` train s
 >>> train = make_train(config, env, on_progress=print)      # the whole run, one program
 >>> train_state, metrics = jax.jit(train)(key)               # or jax.vmap(train)(keys)
 
->>> init_fn, chunk_fn = make_train_chunk(config, env)        # a host loop
->>> train_state = jax.jit(init_fn)(key); chunk_fn = jax.jit(chunk_fn, donate_argnums=0)
->>> for _ in range(n): train_state, metrics = chunk_fn(train_state)  # checkpoint between
+>>> chunked = make_chunked(config, env)                      # a host loop
+>>> train_state = jax.jit(chunked.init)(key); chunk = jax.jit(chunked.chunk, donate_argnums=0)
+>>> for _ in range(n): train_state, row = chunk(train_state)  # checkpoint between
 
 Shapes: N = ``num_envs``, B = ``batch_size``.
 """
@@ -26,6 +26,7 @@ import jax.numpy as jnp
 import optax
 from flax import struct
 
+from mjx_harvest.agents import chunks
 from mjx_harvest.agents.running_stats import RunningStats, init_stats, normalize, update_stats
 from mjx_harvest.agents.sac import replay
 from mjx_harvest.agents.sac.losses import Transition, actor_loss, alpha_loss, critic_loss, soft_update
@@ -269,75 +270,40 @@ def train_step(setup: SACSetup) -> Callable[[TrainState], tuple[TrainState, Metr
     return step
 
 
-def summarise(per_step: Metrics, ts: TrainState) -> Metrics:
-    """Chunk metrics from per-train-step metrics [n]: losses averaged over the steps that
-    updated (0 if none did), ``episode_return`` the mean return of episodes that ended (NaN if none did),
-    ``episodes`` their count, ``env_steps`` and ``update_steps`` so far."""
-    updated = per_step["updated"]
-    per_update = {k: v for k, v in per_step.items() if k not in ("returns_sum", "episodes", "updated")}
-    out = {k: jnp.sum(v * updated) / jnp.maximum(jnp.sum(updated), 1.0) for k, v in per_update.items()}
-    episodes = jnp.sum(per_step["episodes"])
-    out["episode_return"] = jnp.where(
-        episodes > 0, jnp.sum(per_step["returns_sum"]) / jnp.maximum(episodes, 1.0), jnp.nan)
-    return {**out, "episodes": episodes, "env_steps": ts.env_steps, "update_steps": ts.update_steps}
+def _counters(ts: TrainState) -> Metrics:
+    return {"env_steps": ts.env_steps, "update_steps": ts.update_steps}
 
 
-def make_train_chunk(
-    config: SACConfig, env: Env, num_steps: int | None = None
-) -> tuple[Callable[[jax.Array], TrainState], Callable[[TrainState], tuple[TrainState, Metrics]]]:
-    """``(init_fn(key) -> train_state, chunk_fn(train_state) -> (train_state, metrics))``.
-
-    ``chunk_fn`` runs ``num_steps`` train steps (default ``config.chunk_train_steps``) in a
-    scan; its metrics are ``summarise``'s. ``env`` is the bare task (no wrappers).
-    """
-    setup = make_setup(config, env)
-    length = config.chunk_train_steps if num_steps is None else num_steps
-    step = train_step(setup)
-
-    def chunk_fn(ts: TrainState) -> tuple[TrainState, Metrics]:
-        ts, per_step = jax.lax.scan(lambda s, _: step(s), ts, None, length)
-        return ts, summarise(per_step, ts)
-
-    return functools.partial(init_state, setup), chunk_fn
+def deterministic_policy(config: SACConfig, env: Env, ts: TrainState) -> Callable[[jax.Array], jax.Array]:
+    """``act(obs [..., obs]) -> action [..., act]``: ``tanh(mean)`` of ``ts``'s actor, with the
+    observation statistics folded in."""
+    inference = make_inference_fn(make_sac_networks(env.observation_size, env.action_size, config.hidden))
+    obs_stats = ts.obs_stats if config.normalize_obs else None
+    return lambda obs: inference((obs_stats, ts.actor_params), obs, jax.random.PRNGKey(0), True)
 
 
 def evaluate_policy(config: SACConfig, env: Env, ts: TrainState, key: jax.Array) -> jax.Array:
-    """Returns [eval_episodes] of the deterministic policy ``tanh(mean)`` on bare ``env``."""
-    networks = make_sac_networks(env.observation_size, env.action_size, config.hidden)
-    inference = make_inference_fn(networks)
-    obs_stats = ts.obs_stats if config.normalize_obs else None
-    policy = lambda state: inference((obs_stats, ts.actor_params), state.obs, key, True)  # noqa: E731
-    return make_evaluate(env, policy, config.eval_episodes)(key)["score"]
+    """Returns [eval_episodes] of the deterministic policy on bare ``env``."""
+    act = deterministic_policy(config, env, ts)
+    return make_evaluate(env, lambda state: act(state.obs), config.eval_episodes)(key)["score"]
 
 
-def make_train(
-    config: SACConfig, env: Env, on_progress: Callable[[jax.Array, Metrics], None] | None = None
-) -> Callable[[jax.Array], tuple[TrainState, Metrics]]:
-    """A pure ``train(key) -> (train_state, metrics)`` running the whole run.
+def make_chunked(config: SACConfig, env: Env) -> chunks.Chunked:
+    """The run in chunks of ``config.chunk_train_steps`` train steps (``chunks.Chunked``);
+    ``env`` is the bare task (no wrappers). Chunk rows: ``chunks.summarise``'s of the SAC
+    losses, plus ``env_steps`` and ``update_steps`` so far."""
+    setup = make_setup(config, env)
+    step = train_step(setup)
+    return chunks.Chunked(
+        init=functools.partial(init_state, setup),
+        chunk=chunks.scan_chunk(step, _counters, config.chunk_train_steps),
+        make_chunk=lambda n: chunks.scan_chunk(step, _counters, n),
+        evaluate=functools.partial(evaluate_policy, config, env),
+        num_train_steps=config.num_train_steps, chunk_train_steps=config.chunk_train_steps)
 
-    ``config.num_train_steps`` train steps as a scan over chunks of ``chunk_train_steps``
-    (plus one shorter chunk for the remainder), then ``eval_episodes`` deterministic
-    episodes. Metrics: per chunk [chunks] (``summarise``'s), and ``eval_return`` [] (the
-    mean evaluation return). ``on_progress(env_steps, chunk_metrics)``, if given, is called
-    after every chunk from inside the program (``jax.debug.callback``).
-    """
-    init_fn, chunk_fn = make_train_chunk(config, env)
-    num_chunks, rest = divmod(config.num_train_steps, config.chunk_train_steps)
-    rest_fn = make_train_chunk(config, env, rest)[1] if rest else None
 
-    def run_chunk(ts: TrainState, fn: Callable = chunk_fn) -> tuple[TrainState, Metrics]:
-        ts, metrics = fn(ts)
-        if on_progress is not None:
-            jax.debug.callback(on_progress, ts.env_steps, metrics)
-        return ts, metrics
-
-    def train(key: jax.Array) -> tuple[TrainState, Metrics]:
-        init_key, eval_key = jax.random.split(key)
-        ts, metrics = jax.lax.scan(lambda s, _: run_chunk(s), init_fn(init_key), None, num_chunks)
-        if rest_fn is not None:
-            ts, last = run_chunk(ts, rest_fn)
-            metrics = jax.tree.map(lambda m, x: jnp.concatenate([m, x[None]]), metrics, last)
-        eval_return = jnp.mean(evaluate_policy(config, env, ts, eval_key))
-        return ts, {**metrics, "eval_return": eval_return}
-
-    return train
+def make_train(config: SACConfig, env: Env, on_progress: chunks.ProgressFn | None = None
+               ) -> Callable[[jax.Array], tuple[TrainState, Metrics]]:
+    """A pure ``train(key) -> (train_state, metrics)`` running the whole run, then
+    ``eval_episodes`` deterministic episodes (see ``chunks.make_train``)."""
+    return chunks.make_train(make_chunked(config, env), on_progress)
