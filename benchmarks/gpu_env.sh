@@ -1,7 +1,8 @@
 # Source on a CUDA machine that has jax, flax, optax and orbax but not MuJoCo (DESIGN.md §5):
 #   . benchmarks/gpu_env.sh
-# Installs the wheels that ../shared/tools/gpu_wheels.sh put in .whl/ (plus tyro and its
-# needs) into /tmp/site, lays the package out under /tmp/pkg as an install would
+# Installs the wheels that ../shared/tools/gpu_wheels.sh put in .whl/ into /tmp/site (fetch
+# them with `gpu_wheels.sh tyro==1.0.17 docstring-parser typeguard websockets
+# flatbuffers==25.12.19`), lays the package out under /tmp/pkg as an install would
 # (envs/, agents/ and assets/ under mjx_harvest/), and puts both on PYTHONPATH. Then run
 # commands from outside the checkout (cd /tmp), so that its mjx_harvest/ does not shadow
 # /tmp/pkg, with script paths absolute.

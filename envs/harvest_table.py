@@ -56,14 +56,17 @@ def print_table(rows: dict[str, dict], console: Console | None = None) -> None:
     (console or Console()).print(table)
 
 
-def update_results(path: Path, rows: dict[str, dict], episodes: int) -> dict:
+def update_results(path: Path, rows: dict[str, dict], episodes: int, training: dict[str, dict] | None = None) -> dict:
     """Writes ``rows`` into the results JSON at ``path``, keeping rows of other methods.
 
-    Each row carries its own provenance; the top level names this run's.
+    Each row carries its own provenance; the top level names this run's. ``training``
+    (row name -> algo, wall_clock_s, env_steps, seeds) goes under ``"training"``.
     """
     meta = provenance()
     previous = json.loads(path.read_text()) if path.exists() else {}
     merged = {**previous.get("rows", {}), **{k: {**v, **meta} for k, v in rows.items()}}
     payload = {**previous, **meta, "episodes": episodes, "rows": merged, "paper": PAPER_TABLE_I}
+    if training:
+        payload["training"] = {**previous.get("training", {}), **training}
     write_json(path, payload)
     return payload

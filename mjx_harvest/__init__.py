@@ -19,6 +19,7 @@ os.environ.setdefault("MUJOCO_GL", "disable")
 with contextlib.redirect_stdout(io.StringIO()):
     from mujoco import mjx  # noqa: F401  (MJX prints a notice when Warp is not installed)
 
+from mjx_harvest.export import load_policy  # noqa: E402
 from mjx_harvest.registry import make, register, registered_names  # noqa: E402
 
-__all__ = ["make", "register", "registered_names"]
+__all__ = ["load_policy", "make", "register", "registered_names"]

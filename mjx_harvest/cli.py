@@ -1,27 +1,33 @@
 """The ``mjx-harvest`` command line (also ``python -m mjx_harvest``).
 
-    mjx-harvest eval harvest --policy osc gravity --episodes 1000
+    mjx-harvest train harvest --algo sac --seeds 2 --out runs/harvest_sac
+    mjx-harvest train --resume runs/harvest_sac
+    mjx-harvest export runs/harvest_sac
+    mjx-harvest eval harvest --policy osc gravity osc_rl=runs/harvest_sac --episodes 1000
 """
 
+import dataclasses
 import time
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
 import jax
 import tyro
 from rich.console import Console
-from rich.progress import Progress
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from mjx_harvest import registry
+from mjx_harvest import registry, train_presets
+from mjx_harvest.algorithms import get_algorithm
+from mjx_harvest.checkpoints import CheckpointError
 from mjx_harvest.compile_cache import enable_compile_cache
-from mjx_harvest.envs import harvest_baselines, harvest_table
+from mjx_harvest.envs import harvest_table
 from mjx_harvest.evaluate import make_evaluate
 from mjx_harvest.overrides import parse_overrides
+from mjx_harvest.policies import EvalPolicy, resolve
+from mjx_harvest.run_dir import RunDir, RunSpec
+from mjx_harvest.trainer import TrainingDiverged, export_run, train_run
 
 console = Console()
-
-# Per task: the baseline policies ``eval --policy`` knows.
-TASK_BASELINES = {"harvest": lambda env: harvest_baselines.baselines(env.action_size)}
 
 
 def evaluate(
@@ -32,11 +38,12 @@ def evaluate(
     override: tuple[str, ...] = (),
     out: Path | None = None,
 ) -> None:
-    """Evaluates baseline policies over batched episodes and prints the results table.
+    """Evaluates policies over batched episodes and prints the results table.
 
     Args:
       task: registered task name (e.g. harvest).
-      policy: one or more baseline names (harvest: osc, gravity).
+      policy: baseline names (harvest: osc, gravity), run directories or exported policy
+        files, each optionally as NAME=WHAT to name its row (e.g. osc_rl=runs/harvest_sac).
       episodes: number of episodes, all run side by side in one batch.
       seed: PRNG seed of the episodes' layouts.
       override: task config overrides as key=value (e.g. n_branches=2 kp=50.0).
@@ -44,46 +51,149 @@ def evaluate(
     """
     if episodes < 1:
         raise SystemExit(f"--episodes must be >= 1, got {episodes}")
-    if task not in TASK_BASELINES:
-        raise SystemExit(f"task {task!r} has no baselines to evaluate; tasks with baselines: {', '.join(TASK_BASELINES)}")
-    env = registry.make(task, **parse_overrides(override))
-    known = TASK_BASELINES[task](env)
-    unknown = [p for p in policy if p not in known]
-    if unknown:
-        raise SystemExit(f"unknown policy {', '.join(map(repr, unknown))} for {task}; choose from {', '.join(known)}")
+    if task != "harvest":
+        raise SystemExit(f"task {task!r} has no results table to evaluate into; tasks with one: harvest")
+    overrides = parse_overrides(override)
+    action_size = registry.make(task, **overrides).action_size
+    chosen = [resolve(task, text, action_size) for text in policy]
     enable_compile_cache()
-    rows = _run_baselines(env, {name: known[name] for name in policy}, episodes, seed)
+    rows = _run_policies(task, overrides, chosen, episodes, seed)
     harvest_table.print_table(rows, console)
     out = out or Path("benchmarks") / "results" / f"{task}_table.json"
-    harvest_table.update_results(out, rows, episodes)
+    training = {p.name: _training_row(p.training) for p in chosen if p.training}
+    harvest_table.update_results(out, rows, episodes, training)
     console.print(f"wrote {out}")
 
 
-def _run_baselines(env, chosen: dict, episodes: int, seed: int) -> dict[str, dict]:
-    """A results row per baseline; baselines that share a policy share its compiled run."""
+def _training_row(summary: dict) -> dict:
+    return {k: summary[k] for k in ("algo", "wall_clock_s", "env_steps", "seeds")}
+
+
+def _run_policies(task: str, overrides: dict, chosen: list[EvalPolicy], episodes: int, seed: int) -> dict[str, dict]:
+    """A results row per policy; policies that share a function and task config share one
+    compiled run."""
     rows, compiled = {}, {}
     with Progress(console=console, transient=True) as progress:
         current = {}
         on_step = lambda i: progress.update(current["bar"], completed=int(i))  # noqa: E731
-        for name, baseline in chosen.items():
-            current["bar"] = progress.add_task(f"{name}: {episodes} episodes", total=env.episode_length)
-            key = id(baseline.policy)
+        for choice in chosen:
+            env = registry.make(task, **{**choice.task_config, **overrides})
+            current["bar"] = progress.add_task(f"{choice.name}: {episodes} episodes", total=env.episode_length)
+            key = (id(choice.policy), repr(sorted(choice.task_config.items())))
             if key not in compiled:
-                compiled[key] = jax.jit(make_evaluate(env, baseline.policy, episodes, on_step))
-            params = env.default_params().replace(**baseline.param_overrides)
+                compiled[key] = jax.jit(make_evaluate(env, choice.policy, episodes, on_step))
+            params = env.default_params().replace(**choice.param_overrides)
             start = time.perf_counter()
             totals = jax.block_until_ready(compiled[key](jax.random.PRNGKey(seed), params))
-            rows[name] = {**harvest_table.summarise(totals), "wall_clock_s": time.perf_counter() - start}
-            if rows[name]["nan_action_episodes"]:
-                console.print(f"[red]{name}: {rows[name]['nan_action_episodes']} episodes had NaN actions (replaced by 0)")
+            rows[choice.name] = {**harvest_table.summarise(totals), "wall_clock_s": time.perf_counter() - start}
+            if rows[choice.name]["nan_action_episodes"]:
+                console.print(f"[red]{choice.name}: {rows[choice.name]['nan_action_episodes']} episodes had NaN "
+                              "actions (replaced by 0)")
     return rows
+
+
+def train(
+    task: Annotated[str | None, tyro.conf.Positional] = None,
+    algo: Literal["sac", "ppo"] = "sac",
+    seeds: int = 1,
+    seed: int = 0,
+    num_envs: int | None = None,
+    total_env_steps: int | None = None,
+    config: tuple[str, ...] = (),
+    override: tuple[str, ...] = (),
+    preset: Literal["auto", "cpu", "gpu"] = "auto",
+    out: Path | None = None,
+    resume: Path | None = None,
+    checkpoint_every: int = 1,
+) -> None:
+    """Trains a policy; writes the run directory (config, metrics, TensorBoard, checkpoints,
+    curves.png, the exported policy).
+
+    Args:
+      task: registered task name (e.g. harvest); not needed with --resume.
+      algo: the learner.
+      seeds: seeds trained side by side in one program (jax.vmap).
+      seed: the first PRNG seed.
+      num_envs: parallel envs per seed (default: the preset's).
+      total_env_steps: env steps per seed (default: the preset's).
+      config: learner config fields as key=value (e.g. learning_rate=3e-4 batch_size=256).
+      override: task config overrides as key=value (e.g. null_space=false).
+      preset: the learner defaults: auto picks gpu when jax runs on a GPU, else cpu.
+      out: the run directory (default runs/TASK_ALGO).
+      resume: continue the run in this directory from its last checkpoint.
+      checkpoint_every: save a checkpoint every this many chunks (and after the last).
+    """
+    enable_compile_cache()
+    if checkpoint_every < 1:
+        raise SystemExit(f"--checkpoint-every must be >= 1, got {checkpoint_every}")
+    if resume is not None:
+        run_dir = RunDir(resume)
+        spec = run_dir.read_spec()
+        if task not in (None, spec.task):
+            raise SystemExit(f"{resume} is a run of {spec.task!r}, not {task!r}")
+    else:
+        if task is None:
+            raise SystemExit("name a task (e.g. `mjx-harvest train harvest`) or --resume RUN_DIR")
+        spec = _new_spec(task, algo, seeds, seed, num_envs, total_env_steps, config, override, preset)
+        run_dir = RunDir(out or Path("runs") / f"{task}_{algo}")
+    console.print(f"{'resuming' if resume else 'training'} {spec.task} with {spec.algo}, {spec.seeds} seed(s), "
+                  f"{spec.algo_config.num_envs} envs each, {spec.algo_config.total_env_steps:,} env steps: {run_dir.root}")
+    summary = _train_with_progress(run_dir, spec, resume is not None, checkpoint_every)
+    returns = ", ".join("-" if r is None else f"{r:.3f}" for r in summary["eval_return"])
+    console.print(f"done in {summary['wall_clock_s']:.0f} s; evaluation return per seed: {returns}; "
+                  f"exported seed {summary['best_seed']} to {run_dir.policy}; curves in {run_dir.curves}")
+
+
+def _new_spec(task, algo, seeds, seed, num_envs, total_env_steps, config, override, preset) -> RunSpec:
+    if seeds < 1:
+        raise SystemExit(f"--seeds must be >= 1, got {seeds}")
+    fields = {**train_presets.preset(task, algo, preset), **parse_overrides(config)}
+    fields.update({k: v for k, v in (("num_envs", num_envs), ("total_env_steps", total_env_steps)) if v is not None})
+    algo_config = get_algorithm(algo).config_class().validated(**fields)
+    return RunSpec(task=task, task_config=registry.make_config(task, **parse_overrides(override)),
+                   algo=algo, algo_config=algo_config, seeds=seeds, seed=seed)
+
+
+def _train_with_progress(run_dir: RunDir, spec: RunSpec, resume: bool, checkpoint_every: int) -> dict:
+    """``train_run`` with a progress bar of chunks showing the latest training return."""
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+               TextColumn("{task.fields[status]}"))
+    with Progress(*columns, console=console) as progress:
+        bar = progress.add_task("chunks (first one compiles)", total=None, status="")
+
+        def on_chunk(done: int, total: int, rows: list[dict]) -> None:
+            finished = [r["episode_return"] for r in rows if r["episode_return"] is not None]
+            status = f"env steps {rows[0]['env_steps']:,}"
+            if finished:
+                status += f"  return {sum(finished) / len(finished):.3f}"
+            progress.update(bar, description="chunks", completed=done, total=total, status=status)
+
+        try:
+            return train_run(run_dir, spec, resume=resume, checkpoint_every=checkpoint_every, on_chunk=on_chunk)
+        except KeyboardInterrupt:
+            raise SystemExit(f"interrupted; continue from the last checkpoint with "
+                             f"`mjx-harvest train --resume {run_dir.root}`") from None
+
+
+def export(run_dir: Annotated[Path, tyro.conf.Positional], seed: int | None = None) -> None:
+    """Exports a run's deterministic policy (observation normalisation folded in) as a
+    jax.export artifact, RUN_DIR/policy.jaxexport, from its latest checkpoint.
+
+    Args:
+      run_dir: the run directory.
+      seed: which seed of a several-seed run (default: the best one, else 0).
+    """
+    run = RunDir(run_dir)
+    chosen = export_run(run, seed)
+    console.print(f"exported seed {chosen} to {run.policy} (load it with mjx_harvest.load_policy)")
 
 
 def main() -> None:
     """Entry point of the ``mjx-harvest`` console script."""
     try:
-        tyro.extras.subcommand_cli_from_dict({"eval": evaluate}, prog="mjx-harvest")
-    except (ValueError, TypeError) as error:
+        tyro.extras.subcommand_cli_from_dict({"train": train, "export": export, "eval": evaluate},
+                                             prog="mjx-harvest")
+    except (ValueError, TypeError, FileNotFoundError, FileExistsError, CheckpointError, TrainingDiverged) as error:
         raise SystemExit(f"error: {error}") from None
 
 

@@ -1,0 +1,33 @@
+"""The learners ``mjx-harvest train --algo`` knows, behind one interface.
+
+Each is a config class (a ``TaskConfig``: checked overrides), ``make_chunked(config, env)``
+(the run in chunks, ``agents.chunks.Chunked``) and ``deterministic_policy(config, env,
+state)`` (``obs [..., obs] -> action [..., act]``, observation normalisation folded in).
+"""
+
+from typing import Any, Callable, NamedTuple
+
+from mjx_harvest.agents import ppo, sac
+from mjx_harvest.agents.chunks import Chunked
+from mjx_harvest.env import Env
+
+
+class Algorithm(NamedTuple):
+    """A learner as the training loop and the exporter see it."""
+
+    config_class: type
+    make_chunked: Callable[[Any, Env], Chunked]
+    deterministic_policy: Callable[[Any, Env, Any], Callable]
+
+
+ALGORITHMS = {
+    "sac": Algorithm(sac.SACConfig, sac.make_chunked, sac.deterministic_policy),
+    "ppo": Algorithm(ppo.PPOConfig, ppo.make_chunked, ppo.deterministic_policy),
+}
+
+
+def get_algorithm(name: str) -> Algorithm:
+    """The learner called ``name``; ValueError naming the valid ones otherwise."""
+    if name not in ALGORITHMS:
+        raise ValueError(f"unknown algorithm {name!r}; choose from {', '.join(ALGORITHMS)}")
+    return ALGORITHMS[name]

@@ -1,0 +1,44 @@
+"""Learning-curve plots (PNG) from a run's ``metrics.jsonl``."""
+
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from mjx_harvest.metrics_log import read_rows  # noqa: E402
+
+_NOT_PLOTTED = {"chunk", "seed", "env_steps", "wall_clock_s"}
+
+
+def plot_curves(rows: list[dict], path: Path, title: str = "") -> None:
+    """One panel per metric against env steps, one line per seed; ``episode_return`` first."""
+    names = sorted({k for r in rows for k in r} - _NOT_PLOTTED, key=lambda n: (n != "episode_return", n))
+    cols = min(3, len(names))
+    rows_n = math.ceil(len(names) / cols)
+    fig, axes = plt.subplots(rows_n, cols, figsize=(4.2 * cols, 3.0 * rows_n), squeeze=False)
+    for ax, name in zip(axes.flat, names):
+        for seed in sorted({r["seed"] for r in rows}):
+            points = [(r["env_steps"], r[name]) for r in rows if r["seed"] == seed and r.get(name) is not None]
+            if points:
+                ax.plot(*zip(*points), label=f"seed {seed}")
+        ax.set_title(name, fontsize=10)
+        ax.set_xlabel("env steps")
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[len(names):]:
+        ax.axis("off")
+    axes.flat[0].legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_run(metrics_jsonl: Path, path: Path, title: str = "") -> None:
+    """``plot_curves`` of the rows in ``metrics_jsonl`` (nothing if it has none)."""
+    rows = read_rows(metrics_jsonl)
+    if rows:
+        plot_curves(rows, path, title)

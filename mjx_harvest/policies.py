@@ -1,0 +1,72 @@
+"""What ``mjx-harvest eval --policy`` accepts: a task's baseline names, run directories and
+exported policy files, each optionally named for the results table as ``NAME=WHAT``.
+
+    --policy osc gravity                    baselines (harvest: osc, gravity)
+    --policy osc_rl=runs/harvest_sac        a run directory (its policy.jaxexport)
+    --policy runs/harvest_sac/policy.jaxexport
+"""
+
+import json
+from pathlib import Path
+from typing import Callable, NamedTuple
+
+import jax
+
+from mjx_harvest.env import State
+from mjx_harvest.envs import harvest_baselines
+from mjx_harvest.export import load_policy, policy_info
+from mjx_harvest.run_dir import RunDir
+
+# Per task: its baseline policies by name, from the action size.
+TASK_BASELINES = {"harvest": harvest_baselines.baselines}
+
+
+class EvalPolicy(NamedTuple):
+    """A policy to evaluate and the settings it runs with.
+
+    policy: batched ``state -> actions [batch, act]``; param_overrides: traced env
+    parameters it needs (baselines); task_config: the task config it was trained with (an
+    exported policy), {} for baselines; training: the run's summary, if known.
+    """
+
+    name: str
+    policy: Callable[[State], jax.Array]
+    param_overrides: dict
+    task_config: dict
+    training: dict | None
+
+
+def _artifact(task: str, name: str, path: Path) -> EvalPolicy:
+    run = RunDir(path) if path.is_dir() else None
+    artifact = run.policy if run else path
+    if run and not artifact.exists():
+        raise FileNotFoundError(f"run directory {path} has no exported policy: write it with "
+                                f"`mjx-harvest export {path}`")
+    info = policy_info(artifact)
+    if info["task"] != task:
+        raise ValueError(f"the policy at {path} was trained on {info['task']!r}, not {task!r}")
+    act = load_policy(artifact)
+    summary = run.root / "summary.json" if run else None
+    training = json.loads(summary.read_text()) if summary and summary.exists() else None
+    return EvalPolicy(name or info.get("run_dir", artifact.stem), lambda state: act(state.obs), {},
+                      info["task_config"], training)
+
+
+def resolve(task: str, text: str, action_size: int) -> EvalPolicy:
+    """The policy ``text`` names for ``task`` (``action_size`` builds the baselines).
+
+    Raises ValueError naming the choices when ``text`` is neither a baseline nor a path.
+    """
+    name, sep, what = text.rpartition("=")
+    if not sep:
+        what = text
+    path = Path(what)
+    if path.exists():
+        return _artifact(task, name, path)
+    baselines = TASK_BASELINES.get(task, lambda _: {})(action_size)
+    if what not in baselines:
+        choices = ", ".join(baselines) or "no baselines"
+        raise ValueError(f"unknown policy {what!r} for {task}: not a run directory or exported policy file, "
+                         f"and not a baseline (choose from {choices})")
+    baseline = baselines[what]
+    return EvalPolicy(name or what, baseline.policy, baseline.param_overrides, {}, None)

@@ -1,0 +1,69 @@
+"""The layout of a training run's directory and its resolved config.
+
+    RUN_DIR/config.json        task, algorithm, seeds and every config field, resolved
+    RUN_DIR/metrics.jsonl      one JSON row per seed per chunk (see ``metrics_log``)
+    RUN_DIR/tensorboard/seedK  TensorBoard event files, one folder per seed
+    RUN_DIR/checkpoints/       orbax checkpoints of the train state, one per saved chunk
+    RUN_DIR/curves.png         learning curves
+    RUN_DIR/policy.jaxexport   the exported deterministic policy (``export``)
+    RUN_DIR/policy.json        what the exported policy is for (task, config, sizes)
+"""
+
+import dataclasses
+import json
+from pathlib import Path
+from typing import Any
+
+from mjx_harvest import registry
+from mjx_harvest.algorithms import get_algorithm
+
+
+@dataclasses.dataclass(frozen=True)
+class RunSpec:
+    """What a run trains: a task with its config, a learner with its config, the seeds."""
+
+    task: str
+    task_config: Any
+    algo: str
+    algo_config: Any
+    seeds: int
+    seed: int
+
+    def to_json(self) -> dict:
+        return {"task": self.task, "task_config": dataclasses.asdict(self.task_config),
+                "algo": self.algo, "algo_config": dataclasses.asdict(self.algo_config),
+                "seeds": self.seeds, "seed": self.seed}
+
+    @classmethod
+    def from_json(cls, data: dict) -> "RunSpec":
+        """The spec ``to_json`` wrote, every config field checked again."""
+        algo_class = get_algorithm(data["algo"]).config_class
+        return cls(task=data["task"], task_config=registry.make_config(data["task"], **data["task_config"]),
+                   algo=data["algo"], algo_config=algo_class().validated(**data["algo_config"]),
+                   seeds=data["seeds"], seed=data["seed"])
+
+
+class RunDir:
+    """Paths inside one run directory."""
+
+    def __init__(self, root: Path):
+        self.root = Path(root)
+
+    config = property(lambda self: self.root / "config.json")
+    metrics = property(lambda self: self.root / "metrics.jsonl")
+    tensorboard = property(lambda self: self.root / "tensorboard")
+    checkpoints = property(lambda self: (self.root / "checkpoints").absolute())
+    curves = property(lambda self: self.root / "curves.png")
+    policy = property(lambda self: self.root / "policy.jaxexport")
+    policy_info = property(lambda self: self.root / "policy.json")
+
+    def write_spec(self, spec: RunSpec) -> None:
+        self.root.mkdir(parents=True, exist_ok=True)
+        self.config.write_text(json.dumps(spec.to_json(), indent=2) + "\n")
+
+    def read_spec(self) -> RunSpec:
+        """The run's spec; a clear error when the folder is not a run directory."""
+        if not self.config.exists():
+            raise FileNotFoundError(f"{self.root} is not a run directory: it has no config.json "
+                                    "(start a run with `mjx-harvest train TASK --out DIR`)")
+        return RunSpec.from_json(json.loads(self.config.read_text()))

@@ -1,0 +1,44 @@
+"""Default learner settings of ``mjx-harvest train`` per task, algorithm and platform.
+
+``cpu`` presets train for a few minutes on a laptop-class CPU (a smoke-sized run on
+harvest, whose every agent step is 500 physics steps); ``gpu`` presets are the real runs
+on one H100. Any field can still be set with ``--config key=value``.
+"""
+
+import jax
+
+PRESETS: dict[tuple[str, str], dict[str, dict]] = {
+    ("harvest", "sac"): {
+        "cpu": dict(num_envs=16, total_env_steps=2048, buffer_size=100_000, batch_size=128, updates_per_step=2,
+                    learning_starts=512, chunk_train_steps=16, eval_episodes=16),
+        "gpu": dict(num_envs=2048, total_env_steps=1_000_000, buffer_size=1_000_000, batch_size=1024,
+                    updates_per_step=16, learning_starts=40_960, learning_rate=3e-4, chunk_train_steps=25,
+                    eval_episodes=256),
+    },
+    ("harvest", "ppo"): {
+        "cpu": dict(num_envs=16, unroll_length=10, num_minibatches=4, total_env_steps=2560, chunk_train_steps=2,
+                    eval_episodes=16),
+        "gpu": dict(num_envs=2048, unroll_length=10, num_minibatches=16, update_epochs=4,
+                    total_env_steps=2_048_000, chunk_train_steps=10, hidden=(256, 256), eval_episodes=256),
+    },
+    ("point_reach", "sac"): {
+        "cpu": dict(num_envs=16, total_env_steps=24_000, buffer_size=20_000, learning_rate=1e-3, updates_per_step=2,
+                    learning_starts=1000, hidden=(64, 64), init_alpha=0.1, chunk_train_steps=250),
+    },
+    ("point_reach", "ppo"): {
+        "cpu": dict(num_envs=32, unroll_length=16, total_env_steps=200_000, chunk_train_steps=39),
+    },
+}
+
+
+def platform() -> str:
+    """``gpu`` when jax runs on a GPU, else ``cpu``."""
+    return "gpu" if jax.default_backend() == "gpu" else "cpu"
+
+
+def preset(task: str, algo: str, which: str = "auto") -> dict:
+    """The preset overrides for ``task`` and ``algo`` on ``which`` platform (``auto``: this
+    one); a task without a GPU preset uses its CPU one; {} for pairs without presets."""
+    by_platform = PRESETS.get((task, algo), {})
+    which = platform() if which == "auto" else which
+    return by_platform.get(which, by_platform.get("cpu", {}))

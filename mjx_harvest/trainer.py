@@ -1,0 +1,166 @@
+"""The host loop of a training run: compiled chunks, checkpoints, metrics, the export.
+
+``train_run(run_dir, spec)`` trains ``spec.seeds`` seeds side by side (``jax.vmap`` of one
+learner's chunk), and after every chunk writes the metrics, checks them for NaN and saves
+an orbax checkpoint, so that ``train_run(run_dir, resume=True)`` continues a killed run
+and ends with exactly the state an uninterrupted run reaches. At the end it evaluates each
+seed, exports the best seed's deterministic policy and plots the learning curves.
+
+NaN policy: a non-finite loss or metric (from the learner or from the physics feeding it)
+stops the run with ``TrainingDiverged``, naming the chunk, the env step and the last good
+checkpoint, which is never overwritten by the diverged state.
+"""
+
+import dataclasses
+import json
+import math
+import time
+from typing import Any, Callable
+
+import jax
+import numpy as np
+
+from mjx_harvest import checkpoints, registry
+from mjx_harvest.algorithms import get_algorithm
+from mjx_harvest.curves import plot_run
+from mjx_harvest.env import Env
+from mjx_harvest.export import export_policy
+from mjx_harvest.metrics_log import MetricsLog
+from mjx_harvest.run_dir import RunDir, RunSpec
+
+# Metrics that are NaN by design when nothing happened (no episode ended in the chunk).
+_MAY_BE_NAN = {"episode_return"}
+
+
+class TrainingDiverged(RuntimeError):
+    """A chunk produced a non-finite metric."""
+
+
+@dataclasses.dataclass
+class Compiled:
+    """The jitted, seed-vmapped functions of one run."""
+
+    env: Env
+    init: Callable
+    chunk: Callable
+    rest_chunk: Callable | None
+    evaluate: Callable
+    lengths: list[int]
+
+
+def compile_run(spec: RunSpec) -> Compiled:
+    """Builds the env and the learner of ``spec`` and jits its vmapped functions."""
+    env = registry.make(spec.task, **dataclasses.asdict(spec.task_config))
+    chunked = get_algorithm(spec.algo).make_chunked(spec.algo_config, env)
+    lengths = chunked.chunk_lengths()
+    rest = lengths[-1] if lengths[-1] != chunked.chunk_train_steps else None
+    return Compiled(env=env, init=jax.jit(jax.vmap(chunked.init)), chunk=jax.jit(jax.vmap(chunked.chunk)),
+                    rest_chunk=jax.jit(jax.vmap(chunked.make_chunk(rest))) if rest else None,
+                    evaluate=jax.jit(jax.vmap(chunked.evaluate)), lengths=lengths)
+
+
+def seed_keys(spec: RunSpec) -> jax.Array:
+    """[seeds] PRNG keys of the run (``init``'s); evaluation uses keys split from them."""
+    return jax.random.split(jax.random.PRNGKey(spec.seed), spec.seeds)
+
+
+def check_finite(row: dict[str, np.ndarray], chunk: int, last_saved: int, run_dir: RunDir) -> None:
+    """Raises TrainingDiverged naming the first non-finite metric of ``row``."""
+    for name, values in row.items():
+        bad = ~np.isfinite(np.asarray(values, dtype=float))
+        if name not in _MAY_BE_NAN and bad.any():
+            seed = int(np.argmax(bad))
+            raise TrainingDiverged(
+                f"metric {name!r} is {values[seed]} for seed {seed} in chunk {chunk} (env steps "
+                f"{int(row['env_steps'][seed])}); the last good checkpoint is chunk {last_saved} in "
+                f"{run_dir.checkpoints}: lower learning_rate or check the task's physics, then "
+                "resume from it with --resume")
+
+
+def _start(run_dir: RunDir, spec: RunSpec, compiled: Compiled, mgr, resume: bool) -> tuple[int, Any, float]:
+    """``(chunks_done, state, wall_clock_s so far)`` of a fresh or resumed run."""
+    keys = seed_keys(spec)
+    if resume:
+        done, state, progress = checkpoints.restore_latest(mgr, jax.eval_shape(compiled.init, keys))
+        return done, state, progress["wall_clock_s"]
+    if mgr.latest_step() is not None:
+        raise FileExistsError(f"{run_dir.root} already holds a run with checkpoints: continue it with "
+                              f"--resume {run_dir.root}, or choose another --out")
+    return 0, compiled.init(keys), 0.0
+
+
+def train_run(run_dir: RunDir, spec: RunSpec | None = None, resume: bool = False, checkpoint_every: int = 1,
+              on_chunk: Callable[[int, int, list[dict]], None] | None = None) -> dict:
+    """Trains (or, with ``resume``, continues) the run in ``run_dir``; returns the summary.
+
+    ``spec`` is required for a new run and read from ``run_dir`` on resume. ``on_chunk(done,
+    total, rows)`` is called after every chunk with its JSON rows (for progress display).
+    The summary (also ``RUN_DIR/summary.json``): per-seed ``eval_return``, the ``best_seed``
+    whose policy was exported, ``wall_clock_s`` (compilation included, summed over resumes)
+    and ``env_steps`` (per seed).
+    """
+    spec = run_dir.read_spec() if resume else spec
+    if not resume:
+        run_dir.write_spec(spec)
+    start = time.perf_counter()
+    compiled = compile_run(spec)
+    mgr = checkpoints.manager(run_dir.checkpoints)
+    done, state, wall_before = _start(run_dir, spec, compiled, mgr, resume)
+    log = MetricsLog(run_dir.metrics, run_dir.tensorboard, spec.seeds, keep_chunks=done)
+    wall = lambda: wall_before + time.perf_counter() - start  # noqa: E731
+    last_saved = done
+    try:
+        for chunk in range(done, len(compiled.lengths)):
+            last = chunk == len(compiled.lengths) - 1
+            fn = compiled.rest_chunk if last and compiled.rest_chunk else compiled.chunk
+            new_state, row = fn(state)
+            row = jax.device_get(row)
+            check_finite(row, chunk, last_saved, run_dir)
+            state = new_state
+            rows = log.write(chunk, wall(), row)
+            if (chunk + 1) % checkpoint_every == 0 or last:
+                checkpoints.save(mgr, chunk + 1, state, {"wall_clock_s": wall()})
+                last_saved = chunk + 1
+            if on_chunk is not None:
+                on_chunk(chunk + 1, len(compiled.lengths), rows)
+    finally:
+        log.close()
+    return finish(run_dir, spec, compiled, state, wall())
+
+
+def finish(run_dir: RunDir, spec: RunSpec, compiled: Compiled, state: Any, wall_clock_s: float) -> dict:
+    """Evaluates every seed, exports the best one's policy, plots, writes ``summary.json``."""
+    eval_keys = jax.vmap(lambda k: jax.random.split(k)[1])(seed_keys(spec))
+    returns = np.asarray(compiled.evaluate(state, eval_keys)).mean(axis=-1)
+    best = int(np.nanargmax(returns)) if not np.all(np.isnan(returns)) else 0
+    export_seed(run_dir, spec, compiled.env, jax.tree.map(lambda x: x[best], state), best)
+    plot_run(run_dir.metrics, run_dir.curves, f"{spec.task} / {spec.algo}")
+    summary = {"task": spec.task, "algo": spec.algo, "seeds": spec.seeds,
+               "eval_return": [None if math.isnan(r) else float(r) for r in returns], "best_seed": best,
+               "wall_clock_s": wall_clock_s, "env_steps": int(np.asarray(state.env_steps)[best])}
+    (run_dir.root / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return summary
+
+
+def export_seed(run_dir: RunDir, spec: RunSpec, env: Env, seed_state: Any, seed: int) -> None:
+    """Exports one seed's deterministic policy to ``run_dir.policy``."""
+    act = get_algorithm(spec.algo).deterministic_policy(spec.algo_config, env, seed_state)
+    info = {"task": spec.task, "task_config": dataclasses.asdict(spec.task_config), "algo": spec.algo,
+            "seed": seed, "run_dir": run_dir.root.name}
+    export_policy(act, env.observation_size, run_dir.policy, info)
+
+
+def export_run(run_dir: RunDir, seed: int | None = None) -> int:
+    """Exports seed ``seed`` (default: the summary's best seed, else 0) of the run's latest
+    checkpoint; returns the seed. Raises CheckpointError if the run has no checkpoint."""
+    spec = run_dir.read_spec()
+    summary = run_dir.root / "summary.json"
+    if seed is None:
+        seed = json.loads(summary.read_text())["best_seed"] if summary.exists() else 0
+    if not 0 <= seed < spec.seeds:
+        raise ValueError(f"--seed must be in [0, {spec.seeds - 1}] for this {spec.seeds}-seed run, got {seed}")
+    compiled = compile_run(spec)
+    _, state, _ = checkpoints.restore_latest(checkpoints.manager(run_dir.checkpoints),
+                                             jax.eval_shape(compiled.init, seed_keys(spec)))
+    export_seed(run_dir, spec, compiled.env, jax.tree.map(lambda x: x[seed], state), seed)
+    return seed

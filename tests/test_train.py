@@ -1,0 +1,203 @@
+"""The training run on the host: resume equals an uninterrupted run, export equals the
+trained policy, and clear errors for missing or corrupt checkpoints and diverged metrics."""
+
+import dataclasses
+import json
+
+import jax
+import numpy as np
+import pytest
+
+import mjx_harvest
+from mjx_harvest import checkpoints, cli, registry, trainer
+from mjx_harvest.algorithms import get_algorithm
+from mjx_harvest.checkpoints import CheckpointError
+from mjx_harvest.export import export_policy
+from mjx_harvest.run_dir import RunDir, RunSpec
+
+SAC_SMALL = dict(num_envs=4, total_env_steps=4 * 14, buffer_size=256, batch_size=16, hidden=(16, 16),
+                 learning_starts=16, updates_per_step=2, chunk_train_steps=4, eval_episodes=4)
+PPO_SMALL = dict(num_envs=4, unroll_length=8, num_minibatches=2, update_epochs=1, hidden=(16, 16),
+                 total_env_steps=32 * 5, chunk_train_steps=2, eval_episodes=4)
+
+
+def spec_of(algo: str, fields: dict, task: str = "point_reach", seeds: int = 2, **task_overrides) -> RunSpec:
+    config = get_algorithm(algo).config_class().validated(**fields)
+    return RunSpec(task=task, task_config=registry.make_config(task, **task_overrides), algo=algo,
+                   algo_config=config, seeds=seeds, seed=3)
+
+
+class Interrupt(Exception):
+    """Stands in for a kill after some chunks."""
+
+
+def stop_after(chunks: int):
+    def on_chunk(done, total, rows):
+        if done == chunks:
+            raise Interrupt
+
+    return on_chunk
+
+
+def latest_state(run_dir: RunDir, spec: RunSpec):
+    compiled = trainer.compile_run(spec)
+    like = jax.eval_shape(compiled.init, trainer.seed_keys(spec))
+    return checkpoints.restore_latest(checkpoints.manager(run_dir.checkpoints), like)
+
+
+def without_wall_clock(rows: list[dict]) -> list[dict]:
+    return [{k: v for k, v in r.items() if k != "wall_clock_s"} for r in rows]
+
+
+@pytest.fixture(scope="module")
+def sac_runs(tmp_path_factory):
+    """An uninterrupted SAC run and one killed after 2 of its 4 chunks and resumed."""
+    spec = spec_of("sac", SAC_SMALL)
+    whole = RunDir(tmp_path_factory.mktemp("whole"))
+    broken = RunDir(tmp_path_factory.mktemp("broken"))
+    whole_summary = trainer.train_run(whole, spec)
+    with pytest.raises(Interrupt):
+        trainer.train_run(broken, spec, on_chunk=stop_after(2))
+    assert latest_state(broken, spec)[0] == 2
+    resumed_summary = trainer.train_run(broken, resume=True)
+    return spec, whole, broken, whole_summary, resumed_summary
+
+
+def test_resume_gives_the_uninterrupted_result(sac_runs):
+    spec, whole, broken, whole_summary, resumed_summary = sac_runs
+    done_a, state_a, _ = latest_state(whole, spec)
+    done_b, state_b, _ = latest_state(broken, spec)
+    assert done_a == done_b == 4  # 14 train steps in chunks of 4, 4, 4, 2
+    leaves_a, leaves_b = jax.tree.leaves(state_a), jax.tree.leaves(state_b)
+    assert len(leaves_a) == len(leaves_b) > 10
+    for a, b in zip(leaves_a, leaves_b):
+        np.testing.assert_array_equal(a, b)
+    assert int(state_a.update_steps[0]) > 0  # the run did learn, not just collect
+    rows_a = [json.loads(line) for line in whole.metrics.read_text().splitlines()]
+    rows_b = [json.loads(line) for line in broken.metrics.read_text().splitlines()]
+    assert len(rows_a) == 4 * 2 and without_wall_clock(rows_a) == without_wall_clock(rows_b)
+    assert whole_summary["eval_return"] == resumed_summary["eval_return"]
+    assert whole.curves.stat().st_size > 10_000 and any(whole.tensorboard.glob("seed1/events*"))
+
+
+def test_the_seeds_differ(sac_runs):
+    summary = sac_runs[3]
+    assert len(summary["eval_return"]) == 2 and summary["eval_return"][0] != summary["eval_return"][1]
+
+
+@pytest.mark.parametrize("algo", ["sac", "ppo"])
+def test_exported_policy_acts_as_the_trained_one(algo, sac_runs, tmp_path):
+    if algo == "sac":
+        spec, run = sac_runs[0], sac_runs[1]
+    else:
+        spec, run = spec_of("ppo", PPO_SMALL), RunDir(tmp_path)
+        trainer.train_run(run, spec)
+    _, state, _ = latest_state(run, spec)
+    seed = json.loads((run.root / "summary.json").read_text())["best_seed"]
+    env = mjx_harvest.make(spec.task)
+    act = get_algorithm(algo).deterministic_policy(spec.algo_config, env, jax.tree.map(lambda x: x[seed], state))
+    obs = jax.random.normal(jax.random.PRNGKey(5), (7, env.observation_size)) * 2.0
+    loaded = mjx_harvest.load_policy(run.policy)
+    np.testing.assert_allclose(loaded(obs), act(obs), rtol=1e-5, atol=1e-6)
+    assert float(np.abs(np.asarray(act(obs))).max()) > 1e-3  # a real, non-constant policy
+    assert not np.allclose(loaded(obs)[0], loaded(obs)[1])
+    info = json.loads(run.policy_info.read_text())
+    assert info["task"] == "point_reach" and info["algo"] == algo and info["action_size"] == 2
+
+
+def test_resume_without_checkpoint_is_an_error(tmp_path):
+    run = RunDir(tmp_path)
+    run.write_spec(spec_of("ppo", PPO_SMALL))
+    with pytest.raises(CheckpointError, match="no checkpoint"):
+        trainer.train_run(run, resume=True)
+    with pytest.raises(FileNotFoundError, match="not a run directory"):
+        trainer.train_run(RunDir(tmp_path / "nothing"), resume=True)
+
+
+def test_corrupt_checkpoint_is_an_error(tmp_path):
+    run = RunDir(tmp_path)
+    spec = spec_of("ppo", PPO_SMALL)
+    with pytest.raises(Interrupt):
+        trainer.train_run(run, spec, on_chunk=stop_after(1))
+    for data in run.checkpoints.rglob("*"):
+        if data.is_file() and "state" in data.parts and data.stat().st_size > 0 and "ocdbt" in data.name:
+            data.write_bytes(b"not a checkpoint")
+    with pytest.raises(CheckpointError, match="cannot be restored"):
+        trainer.train_run(run, resume=True)
+
+
+def test_a_new_run_does_not_overwrite_an_old_one(tmp_path):
+    spec = spec_of("ppo", PPO_SMALL)
+    trainer.train_run(RunDir(tmp_path), spec)
+    with pytest.raises(FileExistsError, match="--resume"):
+        trainer.train_run(RunDir(tmp_path), spec)
+
+
+def test_nan_stops_the_run_naming_the_last_checkpoint(tmp_path, monkeypatch):
+    spec = spec_of("ppo", PPO_SMALL)
+    real = trainer.compile_run
+
+    def poisoned(spec):  # the third chunk's loss comes out NaN
+        compiled = real(spec)
+        chunk, calls = compiled.chunk, []
+
+        def chunk_with_nan(state):
+            state, row = chunk(state)
+            calls.append(1)
+            return state, {**row, "loss": row["loss"] * (np.nan if len(calls) == 3 else 1.0)}
+
+        return dataclasses.replace(compiled, chunk=chunk_with_nan, rest_chunk=chunk_with_nan)
+
+    monkeypatch.setattr(trainer, "compile_run", poisoned)
+    run = RunDir(tmp_path)
+    with pytest.raises(trainer.TrainingDiverged, match=r"'loss' is nan for seed 0 in chunk 2 .*checkpoint is chunk 2"):
+        trainer.train_run(run, spec)
+    assert latest_state(run, spec)[0] == 2  # the diverged state was not saved
+
+
+def test_cli_trains_exports_and_evaluates_on_harvest(tmp_path, capsys):
+    """A tiny harvest SAC run end to end through the CLI functions; its exported policy
+    evaluates through the batched env and lands in the results table with its training."""
+    out, table = tmp_path / "run", tmp_path / "table.json"
+    fast = ("control_dt_s=0.02", "episode_s=0.2")
+    config = ("num_envs=4", "buffer_size=256", "batch_size=16", "hidden=(16,16)", "learning_starts=8",
+              "chunk_train_steps=2", "eval_episodes=4")
+    cli.train("harvest", algo="sac", total_env_steps=16, config=config, override=fast, out=out, preset="cpu")
+    cli.export(out)
+    cli.evaluate("harvest", policy=(f"osc_rl={out}",), episodes=4, override=fast, out=table)
+    result = json.loads(table.read_text())
+    assert set(result["rows"]) == {"osc_rl"} and result["rows"]["osc_rl"]["episodes"] == 4
+    assert result["training"]["osc_rl"] == {"algo": "sac", "wall_clock_s": pytest.approx(
+        json.loads((out / "summary.json").read_text())["wall_clock_s"]), "env_steps": 16, "seeds": 1}
+    with pytest.raises(FileExistsError, match="--resume"):
+        cli.train("harvest", algo="sac", total_env_steps=16, config=config, override=fast, out=out)
+
+
+def test_an_exported_zero_policy_matches_the_osc_baseline(tmp_path):
+    """x_desired = the fruit and tau_null = 0, exported and loaded back, gives the osc row."""
+    fast = dict(control_dt_s=0.02, episode_s=0.2)
+    env = mjx_harvest.make("harvest", **fast)
+    path = tmp_path / "zero.jaxexport"
+    info = {"task": "harvest", "task_config": dataclasses.asdict(registry.make_config("harvest", **fast))}
+    export_policy(lambda obs: obs[:, :env.action_size] * 0.0, env.observation_size, path, info)
+    table = tmp_path / "table.json"
+    overrides = tuple(f"{k}={v}" for k, v in fast.items())
+    cli.evaluate("harvest", policy=("osc", f"zero={path}"), episodes=4, override=overrides, out=table)
+    rows = json.loads(table.read_text())["rows"]
+    for key in ("score", "energy_j", "time_s", "success_rate", "collision_rate"):
+        assert rows["zero"][key] == pytest.approx(rows["osc"][key], rel=1e-5, abs=1e-6), key
+
+
+@pytest.mark.parametrize("text, message", [
+    ("runs/does_not_exist", "not a run directory or exported policy file"),
+    ("sac", "choose from osc, gravity"),
+])
+def test_eval_names_what_a_policy_can_be(text, message):
+    with pytest.raises(ValueError, match=message):
+        cli.evaluate("harvest", policy=(text,), episodes=2)
+
+
+def test_eval_of_a_run_without_export_says_how_to_export(tmp_path):
+    RunDir(tmp_path).write_spec(spec_of("ppo", PPO_SMALL))
+    with pytest.raises(FileNotFoundError, match="mjx-harvest export"):
+        cli.evaluate("harvest", policy=(str(tmp_path),), episodes=2)
