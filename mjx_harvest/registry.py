@@ -7,7 +7,7 @@ from mjx_harvest.env import Env
 
 _REGISTRY: dict[str, tuple[Callable[..., Env], Callable[[], Any]]] = {}
 # Modules that register tasks on import; loaded the first time the registry is read.
-_TASK_MODULES = ("mjx_harvest.envs.harvest", "mjx_harvest.envs.point_reach")
+_TASK_MODULES = ("mjx_harvest.envs.harvest", "mjx_harvest.envs.point_reach", "mjx_harvest.envs.ball_balance")
 
 
 def register(name: str, env_class: Callable[..., Env], default_config: Callable[[], Any]):

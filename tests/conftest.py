@@ -9,6 +9,7 @@ import pytest
 
 import mjx_harvest
 from mjx_harvest.compile_cache import enable_compile_cache
+from mjx_harvest.wrappers import Batched
 
 enable_compile_cache()
 
@@ -26,3 +27,17 @@ def harvest_env():
 def harvest_fns(harvest_env):
     """Jitted ``reset`` and ``step`` of ``harvest_env``, compiled once per session."""
     return jax.jit(harvest_env.reset), jax.jit(harvest_env.step)
+
+
+@pytest.fixture(scope="session")
+def ball_balance_env():
+    """The ball_balance task with its defaults (10 ms agent period, 10 s episodes)."""
+    return mjx_harvest.make("ball_balance")
+
+
+@pytest.fixture(scope="session")
+def ball_balance_fns(ball_balance_env):
+    """Jitted ``reset(key, params)`` and ``step`` of ``ball_balance_env`` batched over two
+    episodes, compiled once per session (always pass params, so that one trace serves)."""
+    batched = Batched(ball_balance_env, 2)
+    return jax.jit(batched.reset), jax.jit(batched.step)

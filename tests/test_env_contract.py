@@ -10,7 +10,7 @@ import mjx_harvest
 from mjx_harvest.wrappers import AutoReset, Batched
 
 # Per task, overrides that keep the contract test CPU-sized without changing what it checks.
-CONTRACT_OVERRIDES = {"harvest": dict(control_dt_s=0.02, episode_s=0.06)}
+CONTRACT_OVERRIDES = {"harvest": dict(control_dt_s=0.02, episode_s=0.06), "ball_balance": dict(episode_s=0.05)}
 BATCH = 3
 
 

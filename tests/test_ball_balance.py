@@ -1,0 +1,278 @@
+"""The ball_balance task: observation, physics step, ball physics, the brick, termination.
+
+References: C MuJoCo (float64) on the same model, numerical derivatives, and hand-worked
+numbers in the comments. Two episodes side by side (``ball_balance_fns``), so that one
+compiled reset and step serve every test.
+"""
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+import pytest
+
+import mjx_harvest
+from mjx_harvest.config import ConfigError
+from mjx_harvest.registry import make_config
+from mjx_harvest.envs import ball_balance_baselines as baselines
+from mjx_harvest.envs import ball_balance_scene as scene
+from mjx_harvest.evaluate import make_evaluate
+
+GAINS = baselines.PDGains()
+G = 9.81
+
+
+def _params(env, **changes):
+    return env.default_params().replace(**{k: jnp.asarray(v, jnp.float32) for k, v in changes.items()})
+
+
+def _hold_policy(target_rad):
+    """A batched policy holding joints 6, 7 at ``target_rad`` [B, 2] with the PD gains."""
+
+    def policy(state):
+        obs = state.obs
+        q = jnp.arctan2(obs[:, 0:2], obs[:, 2:4])
+        tau = jnp.asarray(GAINS.kp) * (target_rad - q) - jnp.asarray(GAINS.kd) * obs[:, 4:6]
+        return jnp.clip(tau / state.params.wrist_torque_nm, -1.0, 1.0)
+
+    return policy
+
+
+def _run(step, state, policy, n):
+    for _ in range(n):
+        state = step(state, policy(state))
+    return state
+
+
+def _c_data(env, data, i):
+    """C MuJoCo data (float64) with episode ``i``'s qpos, qvel, ctrl and time, forwarded."""
+    d = mujoco.MjData(env.mj_model)
+    d.qpos[:], d.qvel[:] = np.asarray(data.qpos[i]), np.asarray(data.qvel[i])
+    d.ctrl[:], d.time = np.asarray(data.ctrl[i]), float(data.time[i])
+    mujoco.mj_forward(env.mj_model, d)
+    return d
+
+
+def _ball_and_quat(env, qpos):
+    """Ball centre [3] in the plate frame and the plate's quaternion [4] at ``qpos`` (C)."""
+    m = env.mj_model
+    d = mujoco.MjData(m)
+    d.qpos[:] = qpos
+    mujoco.mj_kinematics(m, d)
+    rot = d.xmat[env.plate_body].reshape(3, 3)
+    return rot.T @ (d.xpos[env.ball_body] - d.xpos[env.plate_body]), d.xquat[env.plate_body].copy()
+
+
+def _gravity_torque(m, d):
+    """[nv] g(q) = -sum_b J_com,b^T m_b gravity, from C MuJoCo's body Jacobians."""
+    g = np.zeros(m.nv)
+    jacp = np.zeros((3, m.nv))
+    for b in range(1, m.nbody):
+        mujoco.mj_jacBodyCom(m, d, jacp, None, b)
+        g -= m.body_mass[b] * jacp.T @ m.opt.gravity
+    return g
+
+
+def test_sizes_and_config_checks(ball_balance_env):
+    env = ball_balance_env
+    assert env.observation_size == 22 and env.action_size == 2
+    assert env.substeps == 5 and env.episode_length == 1000  # 10 ms over 2 ms; 10 s
+    assert make_config("ball_balance", action_mode="osc").action_mode == "osc"
+    with pytest.raises(ConfigError, match="action_mode"):
+        make_config("ball_balance", action_mode="joint")
+    with pytest.raises(ConfigError, match="ball_start_m"):
+        make_config("ball_balance", ball_start_m=0.2)
+
+
+def test_scene_plate_level_at_hold_and_brick_above_its_underside(ball_balance_env):
+    env = ball_balance_env
+    np.testing.assert_allclose(env.plate_home_mat[:, 2], [0, 0, 1], atol=1e-9)  # normal up
+    np.testing.assert_allclose(env.plate_home_mat[:, 0] @ [1, 0, 0], 1, atol=1e-9)  # x outward
+    # Underside 0.2815 - 0.0025 m, brick top 0.3 m (hand-worked from the FK at HOLD_QPOS).
+    assert 0.015 < scene.brick_overlap_m(env.mj_model) < 0.025
+    m = env.mj_model
+    assert m.body_mass[m.body(scene.BRICK_BODY).id] == pytest.approx(1.92)  # 0.08 * 0.08 * 0.3 * 1000
+    assert m.body_mass[env.plate_body] == pytest.approx(0.2)
+
+
+def test_observation_matches_c_mujoco(ball_balance_env, ball_balance_fns):
+    """Positions from C MuJoCo's FK; rates by central differences of them along qvel."""
+    env, (reset, step) = ball_balance_env, ball_balance_fns
+    state = _run(step, reset(jax.random.PRNGKey(0), env.default_params()), baselines.pd_policy(), 20)
+    m, obs = env.mj_model, np.asarray(state.obs[0])
+    d = _c_data(env, state.data, 0)
+    q, qd = d.qpos[5:7], d.qvel[5:7]
+    np.testing.assert_allclose(obs[:6], np.concatenate([np.sin(q), np.cos(q), qd]), atol=1e-5)
+    h = 1e-5
+    ahead, behind = d.qpos.copy(), d.qpos.copy()
+    mujoco.mj_integratePos(m, ahead, d.qvel, h)
+    mujoco.mj_integratePos(m, behind, d.qvel, -h)
+    (ball, quat), (ball_a, quat_a), (ball_b, quat_b) = (_ball_and_quat(env, x) for x in (d.qpos, ahead, behind))
+    np.testing.assert_allclose(obs[6:8], ball[:2], atol=1e-5)
+    np.testing.assert_allclose(obs[8:10], (ball_a - ball_b)[:2] / (2 * h), atol=1e-3)
+    np.testing.assert_allclose(obs[10:14], quat, atol=1e-5)
+    np.testing.assert_allclose(obs[14:18], (quat_a - quat_b) / (2 * h), atol=1e-3)
+    np.testing.assert_allclose(obs[18:20], d.ctrl[5:7], atol=1e-5)
+    np.testing.assert_allclose(obs[20:], [0.0027, 0.02], rtol=1e-6)
+    assert abs(obs[8]) + abs(obs[9]) > 1e-3  # the ball moves, so the rates were checked
+
+
+def test_agent_step_matches_c_mujoco(ball_balance_env, ball_balance_fns):
+    """Five C MuJoCo steps with the motor law written out in numpy (g(q) from body
+    Jacobians, PD on joints 1-5 with the raised-cosine sweep, a * scale on 6 and 7)."""
+    env, (reset, step) = ball_balance_env, ball_balance_fns
+    c = env.config
+    state = _run(step, reset(jax.random.PRNGKey(1), env.default_params()), baselines.pd_policy(), 30)
+    action = np.array([[0.4, -0.3], [0.0, 0.0]], np.float32)
+    after = step(state, jnp.asarray(action))
+    m, d = env.mj_model, _c_data(env, state.data, 0)
+    kp, kd = np.array(c.hold_kp[:5]), np.array(c.hold_kd[:5])
+    for _ in range(5):
+        w = 2 * np.pi / c.sweep_period_s
+        q_ref = np.array(scene.HOLD_QPOS[:5]) + [c.sweep_amplitude_rad / 2 * (1 - np.cos(w * d.time)), 0, 0, 0, 0]
+        qd_ref = np.array([c.sweep_amplitude_rad / 2 * w * np.sin(w * d.time), 0, 0, 0, 0])
+        tau = _gravity_torque(m, d)[:7]
+        tau[:5] += kp * (q_ref - d.qpos[:5]) + kd * (qd_ref - d.qvel[:5])
+        tau[5:] += action[0] * np.array(c.wrist_torque_nm)
+        d.ctrl[:] = np.clip(tau, -env.torque_limit_nm, env.torque_limit_nm)
+        mujoco.mj_step(m, d)
+    np.testing.assert_allclose(np.asarray(after.data.qpos[0]), d.qpos, atol=2e-5)
+    np.testing.assert_allclose(np.asarray(after.data.qvel[0, :7]), d.qvel[:7], atol=2e-3)
+    np.testing.assert_allclose(np.asarray(after.data.ctrl[0]), d.ctrl, rtol=1e-3, atol=1e-3)
+
+
+def test_reward_is_weighted_sum_of_logged_terms(ball_balance_env, ball_balance_fns):
+    env, (reset, step) = ball_balance_env, ball_balance_fns
+    state = _run(step, reset(jax.random.PRNGKey(2), env.default_params()), baselines.pd_policy(), 5)
+    m, p = state.metrics, state.params
+    dist = np.linalg.norm(np.asarray(state.obs[:, 6:8]), axis=1)
+    np.testing.assert_allclose(m["ball_dist_m"], dist, rtol=1e-5)
+    np.testing.assert_allclose(m["ball_reward"], np.exp(-1000.0 * dist**2), rtol=1e-4)  # k_ball 1000 /m^2
+    expected = p.w_ball * m["ball_reward"] - p.w_tilt * m["tilt_rad2"] - p.w_effort * m["effort"] \
+        - p.r_collision * m["collision"]
+    np.testing.assert_allclose(state.reward, expected, rtol=1e-6)
+    # A centred ball scores 1, one at the plate's edge nothing (exp(-1000 * 0.125^2) = 1.6e-7).
+    assert np.exp(-1000.0 * 0.01**2) == pytest.approx(0.905, abs=1e-3)
+
+
+def test_ball_stays_put_on_a_level_still_plate(ball_balance_env, ball_balance_fns):
+    """No sweep, wrist held level: after 1 s the ball has moved less than 1 mm and rests
+    on the plate's top (centre 0.0225 m above the plate's mid-plane, up to 0.5 mm in)."""
+    env, (reset, step) = ball_balance_env, ball_balance_fns
+    state = reset(jax.random.PRNGKey(3), _params(env, sweep_amplitude_rad=0.0))
+    start = np.asarray(state.obs[:, 6:8])
+    level = jnp.tile(jnp.asarray(scene.HOLD_QPOS[5:]), (2, 1))
+    after = _run(step, state, _hold_policy(level), 100)
+    assert not np.any(np.asarray(after.done))
+    np.testing.assert_allclose(np.asarray(after.obs[:, 6:8]), start, atol=1e-3)
+    for i in range(2):
+        ball, _ = _ball_and_quat(env, np.asarray(after.data.qpos[i]))
+        assert 0.022 < ball[2] < 0.0226
+    assert float(jnp.max(after.metrics["tilt_rad2"])) < 1e-6
+
+
+def test_tilted_plate_rolls_the_ball_downhill(ball_balance_env, ball_balance_fns):
+    """Episode 0 pitched (+0.05 rad on joint 6), episode 1 rolled (+0.05 rad on joint 7).
+    Once the tilt has settled, a rolling thin shell accelerates downhill at
+    g sin(theta) / (1 + 2/3) = 0.6 g sin(theta) = 0.294 m/s^2."""
+    env, (reset, step) = ball_balance_env, ball_balance_fns
+    state = reset(jax.random.PRNGKey(4), _params(env, sweep_amplitude_rad=0.0))
+    state = state.replace(data=state.data.replace(qpos=state.data.qpos.at[:, 7:9].add(-state.obs[:, 6:8])))
+    target = jnp.asarray(scene.HOLD_QPOS[5:]) + 0.05 * jnp.eye(2)
+    state = _run(step, state, _hold_policy(target), 20)  # 0.2 s: the wrist settles
+    start, start_rate = np.asarray(state.obs[:, 6:8]), np.asarray(state.obs[:, 8:10])
+    after = _run(step, state, _hold_policy(target), 30)
+    moved = np.asarray(after.obs[:, 6:8]) - start - start_rate * 0.3
+    for i in range(2):
+        rot = np.asarray(after.data.xmat[i, env.plate_body])
+        downhill = -(rot.T @ [0, 0, 1])[:2]  # the plate-frame direction gravity pulls along
+        tilt = np.arcsin(np.linalg.norm(downhill))
+        assert tilt == pytest.approx(0.05, abs=0.005)
+        expected = 0.5 * 0.6 * G * np.sin(tilt) * 0.3**2 * downhill / np.linalg.norm(downhill)
+        np.testing.assert_allclose(moved[i], expected, atol=0.1 * np.linalg.norm(expected))
+    assert moved[0, 0] > 0.01 and moved[1, 1] > 0.01  # +q6 lowers the far edge (+x), +q7 the +y edge
+
+
+def _first_nominal_brick_touch_s(env, q6_offset_rad: float) -> float | None:
+    """First time (s, 10 ms grid) the brick touches the arm or plate along the nominal sweep
+    with joint 6 offset by ``q6_offset_rad`` (C MuJoCo kinematics and collision)."""
+    m, c = env.mj_model, env.config
+    d = mujoco.MjData(m)
+    for t in np.arange(0.0, c.episode_s, 0.01):
+        d.qpos[:7] = scene.HOLD_QPOS
+        d.qpos[0] = c.sweep_amplitude_rad / 2 * (1 - np.cos(2 * np.pi * t / c.sweep_period_s))
+        d.qpos[5] += q6_offset_rad
+        mujoco.mj_fwdPosition(m, d)
+        for con in d.contact[:d.ncon]:
+            if env.brick_geom in (con.geom1, con.geom2) and con.dist < 0:
+                return float(t)
+    return None
+
+
+def test_the_brick_is_in_the_way_of_a_level_plate(ball_balance_env, ball_balance_fns):
+    """The PD baseline keeps the plate near level, so the sweep carries it into the brick
+    when the nominal sweep does (C MuJoCo: about 1.9 s); a far edge raised by 0.1 rad
+    (4 cm at the brick) clears it all the way; with the brick taken away the baseline keeps
+    the ball past that time."""
+    env, (reset, step) = ball_balance_env, ball_balance_fns
+    touch_s = _first_nominal_brick_touch_s(env, 0.0)
+    assert touch_s is not None and 1.5 < touch_s < 2.5
+    assert _first_nominal_brick_touch_s(env, -0.1) is None
+    state = reset(jax.random.PRNGKey(5), env.default_params())
+    state = state.replace(data=state.data.replace(qpos=state.data.qpos.at[:, 7:9].add(-0.5 * state.obs[:, 6:8])))
+    policy = baselines.pd_policy()
+    away = state.replace(data=state.data.replace(mocap_pos=state.data.mocap_pos.at[:, :, 2].set(-5.0)))
+    for i in range(int(touch_s / 0.01) + 20):
+        state, away = step(state, policy(state)), step(away, policy(away))
+        if np.all(np.asarray(state.done)):
+            break
+    np.testing.assert_array_equal(state.metrics["collision"], [1.0, 1.0])
+    assert abs((i + 1) * 0.01 - touch_s) <= 0.05  # the step count is the episode time
+    np.testing.assert_array_equal(state.reward < -19, [True, True])  # r_collision 20
+    assert not np.any(np.asarray(away.done))
+
+
+def test_episode_ends_when_the_ball_leaves_the_plate(ball_balance_env, ball_balance_fns):
+    """Balls 0.12 m and 0.10 m out along the plate's x, rolling outward at 1 m/s: in 10 ms
+    they reach 0.13 m (off: the edge is at 0.125 m) and 0.11 m (still on)."""
+    env, (reset, step) = ball_balance_env, ball_balance_fns
+    state = reset(jax.random.PRNGKey(6), env.default_params())
+    ball = jnp.stack([env.ball_start_qpos(jnp.array([0.12, 0.0])), env.ball_start_qpos(jnp.array([0.10, 0.0]))])
+    qpos = state.data.qpos.at[:, 7:14].set(ball)
+    qvel = state.data.qvel.at[:, 7].set(1.0)  # plate x is the world x at the start
+    state = state.replace(data=state.data.replace(qpos=qpos, qvel=qvel))
+    after = step(state, jnp.zeros((2, 2)))
+    np.testing.assert_allclose(np.asarray(after.obs[:, 6]), [0.13, 0.11], atol=2e-3)
+    np.testing.assert_array_equal(after.done, [1.0, 0.0])
+    np.testing.assert_array_equal(after.metrics["ball_off"], [1.0, 0.0])
+    np.testing.assert_array_equal(after.info["truncated"], [0.0, 0.0])
+    np.testing.assert_array_equal(after.metrics["collision"], [0.0, 0.0])
+
+
+def test_time_limit_marks_a_full_episode(ball_balance_env, ball_balance_fns):
+    env, (reset, step) = ball_balance_env, ball_balance_fns
+    state = reset(jax.random.PRNGKey(7), _params(env, sweep_amplitude_rad=0.0))
+    steps = jnp.array([env.episode_length - 1, 0], jnp.int32)
+    after = step(state.replace(info={**state.info, "steps": steps}), jnp.zeros((2, 2)))
+    np.testing.assert_array_equal(after.done, [1.0, 0.0])
+    np.testing.assert_array_equal(after.info["truncated"], [1.0, 0.0])
+    np.testing.assert_array_equal(after.metrics["full_episode"], [1.0, 0.0])
+
+
+def test_osc_mode_through_make_evaluate():
+    """OSC mode with a = 0 (target on the nominal sweep, null space held at the posture),
+    0.5 s episodes with the ball starting at the centre and the brick out of reach: the
+    plate stays level (the nominal posture's plate is, to 1e-9) and keeps the ball, and
+    make_evaluate's per-episode sums give ``summarise``'s row."""
+    env = mjx_harvest.make("ball_balance", action_mode="osc", episode_s=0.5, ball_start_m=0.0,
+                           brick_azimuth_rad=-1.0)
+    assert env.action_size == 10
+    totals = jax.jit(make_evaluate(env, lambda state: jnp.zeros((2, 10)), 2))(jax.random.PRNGKey(8))
+    row = baselines.summarise(totals)
+    assert row["full_episode_rate"] == 1.0 and row["collision_rate"] == 0.0 and row["ball_off_rate"] == 0.0
+    assert row["mean_episode_steps"] == 50
+    # The sweep's acceleration (0.24 rad/s^2 at 0.66 m: 0.16 m/s^2) rolls the unbalanced
+    # ball at most 0.5 * 0.16 * 0.5^2 = 2 cm in 0.5 s, 1 cm on average.
+    assert 0 < row["mean_ball_dist_m"] < 0.02
+    assert np.all(np.asarray(totals["tilt_rad2"] / totals["agent_steps"]) < 1e-4)
+    assert row["episode_return"] == pytest.approx(float(np.mean(totals["score"])))
