@@ -1,4 +1,4 @@
-"""The ball_balance task's classical baseline and the summary row of an evaluation.
+"""The ball_balance task's classical baseline.
 
 ``pd``: a hand-tuned cascade on the two wrist joints, from the observation alone. The
 outer loop turns the ball's offset and rate on the plate into a target plate tilt that
@@ -22,7 +22,6 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 
 from mjx_harvest.env import State
 from mjx_harvest.envs.ball_balance_scene import HOLD_QPOS
@@ -61,18 +60,3 @@ def baselines(action_size: int) -> dict[str, Baseline]:
     """The baselines by name: ``pd`` in the wrist action mode (2 actions), none for OSC."""
     return {"pd": Baseline(pd_policy(), {})} if action_size == 2 else {}
 
-
-def summarise(totals: dict[str, jax.Array]) -> dict[str, float]:
-    """A results row from per-episode totals (``make_evaluate``'s output)."""
-    t = {k: np.asarray(v, dtype=np.float64) for k, v in totals.items()}
-    return {
-        "episode_return": float(t["score"].mean()),
-        "episode_return_std": float(t["score"].std()),
-        "full_episode_rate": float((t["full_episode"] > 0).mean()),
-        "collision_rate": float((t["collision"] > 0).mean()),
-        "ball_off_rate": float((t["ball_off"] > 0).mean()),
-        "mean_ball_dist_m": float((t["ball_dist_m"] / t["agent_steps"]).mean()),
-        "mean_episode_steps": float(t["agent_steps"].mean()),
-        "nan_action_episodes": int((t["nan_action"] > 0).sum()),
-        "episodes": int(t["score"].size),
-    }

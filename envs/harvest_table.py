@@ -1,14 +1,9 @@
-"""The harvest results table: our rows beside the paper's Table I, printed and as JSON."""
-
-import json
-from pathlib import Path
+"""The harvest results table: our rows beside the paper's Table I."""
 
 import jax
 import numpy as np
-from rich.console import Console
-from rich.table import Table
 
-from mjx_harvest.provenance import provenance, write_json
+from mjx_harvest.results_table import ResultsTable
 
 # The paper's Table I: score, energy [J], time [s], success rate, collision rate.
 PAPER_TABLE_I = {
@@ -37,36 +32,4 @@ def summarise(totals: dict[str, jax.Array]) -> dict[str, float]:
     }
 
 
-def _cell(row: dict | None, key: str, fmt: str) -> str:
-    value = None if row is None else row.get(key)
-    return "-" if value is None else fmt.format(value)
-
-
-def print_table(rows: dict[str, dict], console: Console | None = None) -> None:
-    """Prints our rows, each beside the paper's row of the same name."""
-    table = Table(title="harvest: ours vs. the paper's Table I")
-    table.add_column("Method")
-    table.add_column("Source")
-    for _, title, _ in COLUMNS:
-        table.add_column(title, justify="right")
-    for name, row in rows.items():
-        table.add_row(name, "ours", *(_cell(row, k, f) for k, _, f in COLUMNS))
-        if name in PAPER_TABLE_I:
-            table.add_row("", "paper", *(_cell(PAPER_TABLE_I[name], k, f) for k, _, f in COLUMNS), end_section=True)
-    (console or Console()).print(table)
-
-
-def update_results(path: Path, rows: dict[str, dict], episodes: int, training: dict[str, dict] | None = None) -> dict:
-    """Writes ``rows`` into the results JSON at ``path``, keeping rows of other methods.
-
-    Each row carries its own provenance; the top level names this run's. ``training``
-    (row name -> algo, wall_clock_s, env_steps, seeds) goes under ``"training"``.
-    """
-    meta = provenance()
-    previous = json.loads(path.read_text()) if path.exists() else {}
-    merged = {**previous.get("rows", {}), **{k: {**v, **meta} for k, v in rows.items()}}
-    payload = {**previous, **meta, "episodes": episodes, "rows": merged, "paper": PAPER_TABLE_I}
-    if training:
-        payload["training"] = {**previous.get("training", {}), **training}
-    write_json(path, payload)
-    return payload
+TABLE = ResultsTable("harvest: ours vs. the paper's Table I", COLUMNS, summarise, PAPER_TABLE_I)

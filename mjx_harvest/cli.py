@@ -20,7 +20,7 @@ from mjx_harvest import registry, train_presets
 from mjx_harvest.algorithms import get_algorithm
 from mjx_harvest.checkpoints import CheckpointError
 from mjx_harvest.compile_cache import enable_compile_cache
-from mjx_harvest.envs import harvest_table
+from mjx_harvest.envs import ball_balance_table, harvest_table
 from mjx_harvest.evaluate import make_evaluate
 from mjx_harvest.overrides import parse_overrides
 from mjx_harvest.policies import EvalPolicy, resolve
@@ -28,6 +28,9 @@ from mjx_harvest.run_dir import RunDir, RunSpec
 from mjx_harvest.trainer import TrainingDiverged, export_run, train_run
 
 console = Console()
+
+# Per task: the table ``eval`` prints and writes to benchmarks/results/TASK_table.json.
+TASK_TABLES = {"harvest": harvest_table.TABLE, "ball_balance": ball_balance_table.TABLE}
 
 
 def evaluate(
@@ -42,7 +45,7 @@ def evaluate(
 
     Args:
       task: registered task name (e.g. harvest).
-      policy: baseline names (harvest: osc, gravity), run directories or exported policy
+      policy: baseline names (harvest: osc, gravity; ball_balance: pd), run directories or exported policy
         files, each optionally as NAME=WHAT to name its row (e.g. osc_rl=runs/harvest_sac).
       episodes: number of episodes, all run side by side in one batch.
       seed: PRNG seed of the episodes' layouts.
@@ -51,17 +54,19 @@ def evaluate(
     """
     if episodes < 1:
         raise SystemExit(f"--episodes must be >= 1, got {episodes}")
-    if task != "harvest":
-        raise SystemExit(f"task {task!r} has no results table to evaluate into; tasks with one: harvest")
+    if task not in TASK_TABLES:
+        raise SystemExit(f"task {task!r} has no results table to evaluate into; tasks with one: "
+                         f"{', '.join(TASK_TABLES)}")
+    table = TASK_TABLES[task]
     overrides = parse_overrides(override)
     action_size = registry.make(task, **overrides).action_size
     chosen = [resolve(task, text, action_size) for text in policy]
     enable_compile_cache()
-    rows = _run_policies(task, overrides, chosen, episodes, seed)
-    harvest_table.print_table(rows, console)
+    rows = _run_policies(task, overrides, chosen, episodes, seed, table.summarise)
+    table.print(rows, console)
     out = out or Path("benchmarks") / "results" / f"{task}_table.json"
     training = {p.name: _training_row(p.training) for p in chosen if p.training}
-    harvest_table.update_results(out, rows, episodes, training)
+    table.update(out, rows, episodes, training)
     console.print(f"wrote {out}")
 
 
@@ -69,7 +74,8 @@ def _training_row(summary: dict) -> dict:
     return {k: summary[k] for k in ("algo", "wall_clock_s", "env_steps", "seeds")}
 
 
-def _run_policies(task: str, overrides: dict, chosen: list[EvalPolicy], episodes: int, seed: int) -> dict[str, dict]:
+def _run_policies(task: str, overrides: dict, chosen: list[EvalPolicy], episodes: int, seed: int,
+                  summarise) -> dict[str, dict]:
     """A results row per policy; policies that share a function and task config share one
     compiled run."""
     rows, compiled = {}, {}
@@ -85,7 +91,7 @@ def _run_policies(task: str, overrides: dict, chosen: list[EvalPolicy], episodes
             params = env.default_params().replace(**choice.param_overrides)
             start = time.perf_counter()
             totals = jax.block_until_ready(compiled[key](jax.random.PRNGKey(seed), params))
-            rows[choice.name] = {**harvest_table.summarise(totals), "wall_clock_s": time.perf_counter() - start}
+            rows[choice.name] = {**summarise(totals), "wall_clock_s": time.perf_counter() - start}
             if rows[choice.name]["nan_action_episodes"]:
                 console.print(f"[red]{choice.name}: {rows[choice.name]['nan_action_episodes']} episodes had NaN "
                               "actions (replaced by 0)")

@@ -1,7 +1,7 @@
 """What ``mjx-harvest eval --policy`` accepts: a task's baseline names, run directories and
 exported policy files, each optionally named for the results table as ``NAME=WHAT``.
 
-    --policy osc gravity                    baselines (harvest: osc, gravity)
+    --policy osc gravity                    baselines (harvest: osc, gravity; ball_balance: pd)
     --policy osc_rl=runs/harvest_sac        a run directory (its policy.jaxexport)
     --policy runs/harvest_sac/policy.jaxexport
 """
@@ -13,12 +13,12 @@ from typing import Callable, NamedTuple
 import jax
 
 from mjx_harvest.env import State
-from mjx_harvest.envs import harvest_baselines
+from mjx_harvest.envs import ball_balance_baselines, harvest_baselines
 from mjx_harvest.export import load_policy, policy_info
 from mjx_harvest.run_dir import RunDir
 
 # Per task: its baseline policies by name, from the action size.
-TASK_BASELINES = {"harvest": harvest_baselines.baselines}
+TASK_BASELINES = {"harvest": harvest_baselines.baselines, "ball_balance": ball_balance_baselines.baselines}
 
 
 class EvalPolicy(NamedTuple):

@@ -16,6 +16,7 @@ from mjx_harvest.config import ConfigError
 from mjx_harvest.registry import make_config
 from mjx_harvest.envs import ball_balance_baselines as baselines
 from mjx_harvest.envs import ball_balance_scene as scene
+from mjx_harvest.envs import ball_balance_table
 from mjx_harvest.evaluate import make_evaluate
 
 GAINS = baselines.PDGains()
@@ -268,7 +269,7 @@ def test_osc_mode_through_make_evaluate():
                            brick_azimuth_rad=-1.0)
     assert env.action_size == 10
     totals = jax.jit(make_evaluate(env, lambda state: jnp.zeros((2, 10)), 2))(jax.random.PRNGKey(8))
-    row = baselines.summarise(totals)
+    row = ball_balance_table.summarise(totals)
     assert row["full_episode_rate"] == 1.0 and row["collision_rate"] == 0.0 and row["ball_off_rate"] == 0.0
     assert row["mean_episode_steps"] == 50
     # The sweep's acceleration (0.24 rad/s^2 at 0.66 m: 0.16 m/s^2) rolls the unbalanced

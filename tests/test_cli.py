@@ -33,7 +33,7 @@ def test_eval_writes_the_results_table(tmp_path):
     "kwargs, message",
     [
         (dict(task="harvest", policy=("sac",)), "choose from osc, gravity"),
-        (dict(task="harvset"), "tasks with one: harvest"),
+        (dict(task="harvset"), "tasks with one: harvest, ball_balance"),
         (dict(task="harvest", episodes=0), "--episodes must be >= 1"),
         (dict(task="harvest", override=("kp",)), "key=value"),
     ],

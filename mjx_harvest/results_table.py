@@ -1,0 +1,62 @@
+"""A task's results table: our rows beside the paper's, printed and merged into a JSON file.
+
+Each task with an evaluation table gives a ``ResultsTable``: how to turn per-episode
+totals (``evaluate.make_evaluate``'s output) into a row, which columns to print and the
+paper's rows of the same names.
+"""
+
+import json
+from pathlib import Path
+from typing import Callable, NamedTuple
+
+import jax
+from rich.console import Console
+from rich.table import Table
+
+from mjx_harvest.provenance import provenance, write_json
+
+Column = tuple[str, str, str]  # (row key, title, format)
+
+
+def _cell(row: dict | None, key: str, fmt: str) -> str:
+    value = None if row is None else row.get(key)
+    return "-" if value is None else fmt.format(value)
+
+
+class ResultsTable(NamedTuple):
+    """title, columns, ``summarise(totals) -> row`` and the paper's rows by method name."""
+
+    title: str
+    columns: tuple[Column, ...]
+    summarise: Callable[[dict[str, jax.Array]], dict[str, float]]
+    paper: dict[str, dict]
+
+    def print(self, rows: dict[str, dict], console: Console | None = None) -> None:
+        """Prints our rows, each beside the paper's row of the same name."""
+        table = Table(title=self.title)
+        table.add_column("Method")
+        table.add_column("Source")
+        for _, title, _ in self.columns:
+            table.add_column(title, justify="right")
+        for name, row in rows.items():
+            table.add_row(name, "ours", *(_cell(row, k, f) for k, _, f in self.columns))
+            if name in self.paper:
+                table.add_row("", "paper", *(_cell(self.paper[name], k, f) for k, _, f in self.columns),
+                              end_section=True)
+        (console or Console()).print(table)
+
+    def update(self, path: Path, rows: dict[str, dict], episodes: int,
+               training: dict[str, dict] | None = None) -> dict:
+        """Writes ``rows`` into the results JSON at ``path``, keeping rows of other methods.
+
+        Each row carries its own provenance; the top level names this run's. ``training``
+        (row name -> algo, wall_clock_s, env_steps, seeds) goes under ``"training"``.
+        """
+        meta = provenance()
+        previous = json.loads(path.read_text()) if path.exists() else {}
+        merged = {**previous.get("rows", {}), **{k: {**v, **meta} for k, v in rows.items()}}
+        payload = {**previous, **meta, "episodes": episodes, "rows": merged, "paper": self.paper}
+        if training:
+            payload["training"] = {**previous.get("training", {}), **training}
+        write_json(path, payload)
+        return payload
