@@ -14,6 +14,9 @@ from typing import Any, Callable
 import jax
 import jax.numpy as jnp
 
+from mjx_harvest.env import Env
+from mjx_harvest.evaluate import make_evaluate
+
 Metrics = dict[str, jax.Array]
 InitFn = Callable[[jax.Array], Any]
 ChunkFn = Callable[[Any], tuple[Any, Metrics]]
@@ -47,13 +50,19 @@ def scan_chunk(step: StepFn, counters: Callable[[Any], Metrics], length: int) ->
     return chunk
 
 
+def evaluate_actor(env: Env, act: Callable[[jax.Array], jax.Array], num_episodes: int, key: jax.Array) -> Metrics:
+    """Per-episode totals [num_episodes] (``make_evaluate``'s: ``score`` and every env
+    metric) of the policy ``act(obs [b, obs]) -> actions [b, act]`` on bare ``env``."""
+    return make_evaluate(env, lambda state: act(state.obs), num_episodes)(key)
+
+
 @dataclasses.dataclass(frozen=True)
 class Chunked:
     """A learner's run cut into chunks, all functions pure.
 
     ``init(key)`` the train state; ``chunk(state)`` ``chunk_train_steps`` train steps;
     ``make_chunk(n)`` a chunk of ``n`` steps (for a remainder); ``evaluate(state, key)``
-    the deterministic policy's returns [eval_episodes].
+    the deterministic policy's per-episode totals [eval_episodes] (``evaluate_actor``).
     """
 
     init: InitFn
@@ -98,7 +107,7 @@ def make_train(chunked: Chunked, on_progress: ProgressFn | None = None
         if rest_chunk is not None:
             state, last = run_chunk(state, rest_chunk)
             rows = jax.tree.map(lambda m, x: jnp.concatenate([m, x[None]]), rows, last)
-        scores = chunked.evaluate(state, eval_key)
+        scores = chunked.evaluate(state, eval_key)["score"]
         return state, {**rows, "eval_return": jnp.mean(scores), "eval_returns": scores}
 
     return train

@@ -111,6 +111,7 @@ def train(
     out: Path | None = None,
     resume: Path | None = None,
     checkpoint_every: int = 1,
+    eval_every: int = 5,
 ) -> None:
     """Trains a policy; writes the run directory (config, metrics, TensorBoard, checkpoints,
     curves.png, the exported policy).
@@ -128,10 +129,13 @@ def train(
       out: the run directory (default runs/TASK_ALGO).
       resume: continue the run in this directory from its last checkpoint.
       checkpoint_every: save a checkpoint every this many chunks (and after the last).
+      eval_every: evaluate the deterministic policy every this many chunks (and after the
+        last; 0: only at the end); logged as eval_<metric> (e.g. eval_success).
     """
     enable_compile_cache()
-    if checkpoint_every < 1:
-        raise SystemExit(f"--checkpoint-every must be >= 1, got {checkpoint_every}")
+    if checkpoint_every < 1 or eval_every < 0:
+        raise SystemExit(f"--checkpoint-every must be >= 1 and --eval-every >= 0, got {checkpoint_every} "
+                         f"and {eval_every}")
     if resume is not None:
         run_dir = RunDir(resume)
         spec = run_dir.read_spec()
@@ -144,7 +148,7 @@ def train(
         run_dir = RunDir(out or Path("runs") / f"{task}_{algo}")
     console.print(f"{'resuming' if resume else 'training'} {spec.task} with {spec.algo}, {spec.seeds} seed(s), "
                   f"{spec.algo_config.num_envs} envs each, {spec.algo_config.total_env_steps:,} env steps: {run_dir.root}")
-    summary = _train_with_progress(run_dir, spec, resume is not None, checkpoint_every)
+    summary = _train_with_progress(run_dir, spec, resume is not None, checkpoint_every, eval_every)
     returns = ", ".join("-" if r is None else f"{r:.3f}" for r in summary["eval_return"])
     console.print(f"done in {summary['wall_clock_s']:.0f} s; evaluation return per seed: {returns}; "
                   f"exported seed {summary['best_seed']} to {run_dir.policy}; curves in {run_dir.curves}")
@@ -160,7 +164,7 @@ def _new_spec(task, algo, seeds, seed, num_envs, total_env_steps, config, overri
                    algo=algo, algo_config=algo_config, seeds=seeds, seed=seed)
 
 
-def _train_with_progress(run_dir: RunDir, spec: RunSpec, resume: bool, checkpoint_every: int) -> dict:
+def _train_with_progress(run_dir: RunDir, spec: RunSpec, resume: bool, checkpoint_every: int, eval_every: int) -> dict:
     """``train_run`` with a progress bar of chunks showing the latest training return."""
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                TextColumn("{task.fields[status]}"))
@@ -172,10 +176,13 @@ def _train_with_progress(run_dir: RunDir, spec: RunSpec, resume: bool, checkpoin
             status = f"env steps {rows[0]['env_steps']:,}"
             if finished:
                 status += f"  return {sum(finished) / len(finished):.3f}"
+            if "eval_score" in rows[0]:
+                status += f"  eval {sum(r['eval_score'] for r in rows) / len(rows):.3f}"
             progress.update(bar, description="chunks", completed=done, total=total, status=status)
 
         try:
-            return train_run(run_dir, spec, resume=resume, checkpoint_every=checkpoint_every, on_chunk=on_chunk)
+            return train_run(run_dir, spec, resume=resume, checkpoint_every=checkpoint_every,
+                             eval_every=eval_every, on_chunk=on_chunk)
         except KeyboardInterrupt:
             raise SystemExit(f"interrupted; continue from the last checkpoint with "
                              f"`mjx-harvest train --resume {run_dir.root}`") from None

@@ -9,10 +9,10 @@ import jax
 
 PRESETS: dict[tuple[str, str], dict[str, dict]] = {
     ("harvest", "sac"): {
-        "cpu": dict(num_envs=16, total_env_steps=2048, buffer_size=100_000, batch_size=128, updates_per_step=2,
-                    learning_starts=512, chunk_train_steps=16, eval_episodes=16),
-        "gpu": dict(num_envs=2048, total_env_steps=1_000_000, buffer_size=1_000_000, batch_size=1024,
-                    updates_per_step=16, learning_starts=40_960, learning_rate=3e-4, chunk_train_steps=25,
+        "cpu": dict(num_envs=16, total_env_steps=1024, buffer_size=100_000, batch_size=128, updates_per_step=4,
+                    learning_starts=256, chunk_train_steps=16, eval_episodes=16),
+        "gpu": dict(num_envs=1024, total_env_steps=409_600, buffer_size=1_000_000, batch_size=1024,
+                    updates_per_step=32, learning_starts=20_480, learning_rate=3e-4, chunk_train_steps=20,
                     eval_episodes=256),
     },
     ("harvest", "ppo"): {
@@ -27,6 +27,17 @@ PRESETS: dict[tuple[str, str], dict[str, dict]] = {
     },
     ("point_reach", "ppo"): {
         "cpu": dict(num_envs=32, unroll_length=16, total_env_steps=200_000, chunk_train_steps=39),
+    },
+    # The paper's SAC (batch 128, Adam 1e-4, gamma 0.99, clip 1, replay 1e6) on the CPU;
+    # init_alpha 0.05 instead of 1 (at Adam 1e-4 the temperature takes ~100k steps to fall
+    # from 1, while the reward is at most 1 per step). The GPU run departs from the paper
+    # in batch 512 and Adam 3e-4 (more parallel envs, far more data per update step).
+    ("ball_balance", "sac"): {
+        "cpu": dict(num_envs=32, total_env_steps=200_000, buffer_size=200_000, batch_size=128, updates_per_step=8,
+                    learning_starts=5_000, init_alpha=0.05, chunk_train_steps=250, eval_episodes=16),
+        "gpu": dict(num_envs=1024, total_env_steps=4_096_000, buffer_size=1_000_000, batch_size=512,
+                    learning_rate=3e-4, updates_per_step=32, learning_starts=102_400, init_alpha=0.05,
+                    chunk_train_steps=100, eval_episodes=256),
     },
 }
 

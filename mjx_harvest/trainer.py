@@ -64,6 +64,15 @@ def seed_keys(spec: RunSpec) -> jax.Array:
     return jax.random.split(jax.random.PRNGKey(spec.seed), spec.seeds)
 
 
+def evaluate_seeds(spec: RunSpec, compiled: Compiled, state: Any) -> dict[str, np.ndarray]:
+    """``eval_<name>``: [seeds] means over the evaluation episodes of every per-episode
+    total (``eval_score`` the return; ``eval_success`` the success rate of harvest, ...).
+    Every evaluation of a run plays the same episodes (the same keys)."""
+    eval_keys = jax.vmap(lambda k: jax.random.split(k)[1])(seed_keys(spec))
+    totals = jax.device_get(compiled.evaluate(state, eval_keys))
+    return {f"eval_{name}": np.asarray(v, dtype=float).mean(axis=-1) for name, v in totals.items()}
+
+
 def check_finite(row: dict[str, np.ndarray], chunk: int, last_saved: int, run_dir: RunDir) -> None:
     """Raises TrainingDiverged naming the first non-finite metric of ``row``."""
     for name, values in row.items():
@@ -90,10 +99,12 @@ def _start(run_dir: RunDir, spec: RunSpec, compiled: Compiled, mgr, resume: bool
 
 
 def train_run(run_dir: RunDir, spec: RunSpec | None = None, resume: bool = False, checkpoint_every: int = 1,
-              on_chunk: Callable[[int, int, list[dict]], None] | None = None) -> dict:
+              eval_every: int = 0, on_chunk: Callable[[int, int, list[dict]], None] | None = None) -> dict:
     """Trains (or, with ``resume``, continues) the run in ``run_dir``; returns the summary.
 
-    ``spec`` is required for a new run and read from ``run_dir`` on resume. ``on_chunk(done,
+    ``spec`` is required for a new run and read from ``run_dir`` on resume. Every
+    ``eval_every`` chunks (0: never before the end) the chunk's row gets the deterministic
+    policy's evaluation (``evaluate_seeds``); the time it takes counts in the wall clock. ``on_chunk(done,
     total, rows)`` is called after every chunk with its JSON rows (for progress display).
     The summary (also ``RUN_DIR/summary.json``): per-seed ``eval_return``, the ``best_seed``
     whose policy was exported, ``wall_clock_s`` (compilation included, summed over resumes)
@@ -117,6 +128,8 @@ def train_run(run_dir: RunDir, spec: RunSpec | None = None, resume: bool = False
             row = jax.device_get(row)
             check_finite(row, chunk, last_saved, run_dir)
             state = new_state
+            if eval_every and ((chunk + 1) % eval_every == 0 or last):
+                row.update(evaluate_seeds(spec, compiled, state))
             rows = log.write(chunk, wall(), row)
             if (chunk + 1) % checkpoint_every == 0 or last:
                 checkpoints.save(mgr, chunk + 1, state, {"wall_clock_s": wall()})
@@ -130,8 +143,7 @@ def train_run(run_dir: RunDir, spec: RunSpec | None = None, resume: bool = False
 
 def finish(run_dir: RunDir, spec: RunSpec, compiled: Compiled, state: Any, wall_clock_s: float) -> dict:
     """Evaluates every seed, exports the best one's policy, plots, writes ``summary.json``."""
-    eval_keys = jax.vmap(lambda k: jax.random.split(k)[1])(seed_keys(spec))
-    returns = np.asarray(compiled.evaluate(state, eval_keys)).mean(axis=-1)
+    returns = evaluate_seeds(spec, compiled, state)["eval_score"]
     best = int(np.nanargmax(returns)) if not np.all(np.isnan(returns)) else 0
     export_seed(run_dir, spec, compiled.env, jax.tree.map(lambda x: x[best], state), best)
     plot_run(run_dir.metrics, run_dir.curves, f"{spec.task} / {spec.algo}")

@@ -101,7 +101,7 @@ def test_learns_point_reach_on_two_seeds(env):
         assert returns[-1] > returns[0] + 10, returns
     # The bar means something: the untrained deterministic policy is far below it.
     untrained = make_chunked(config, env).init(jax.random.PRNGKey(0))
-    scores = jax.jit(evaluate_policy, static_argnums=(0, 1))(config, env, untrained, jax.random.PRNGKey(1))
+    scores = jax.jit(evaluate_policy, static_argnums=(0, 1))(config, env, untrained, jax.random.PRNGKey(1))["score"]
     assert float(scores.mean()) < LEARN_THRESHOLD - 15
 
 

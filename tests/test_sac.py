@@ -253,7 +253,7 @@ def point_reach():
 def test_untrained_policy_is_below_the_threshold(point_reach):
     config = SACConfig().validated(**LEARN)
     ts = init(config, point_reach, jax.random.PRNGKey(0))
-    scores = jax.jit(lambda s, k: evaluate_policy(config, point_reach, s, k))(ts, jax.random.PRNGKey(1))
+    scores = jax.jit(lambda s, k: evaluate_policy(config, point_reach, s, k)["score"])(ts, jax.random.PRNGKey(1))
     assert scores.shape == (16,) and float(jnp.mean(scores)) < -30.0
 
 

@@ -55,11 +55,11 @@ def sac_runs(tmp_path_factory):
     spec = spec_of("sac", SAC_SMALL)
     whole = RunDir(tmp_path_factory.mktemp("whole"))
     broken = RunDir(tmp_path_factory.mktemp("broken"))
-    whole_summary = trainer.train_run(whole, spec)
+    whole_summary = trainer.train_run(whole, spec, eval_every=2)
     with pytest.raises(Interrupt):
-        trainer.train_run(broken, spec, on_chunk=stop_after(2))
+        trainer.train_run(broken, spec, eval_every=2, on_chunk=stop_after(2))
     assert latest_state(broken, spec)[0] == 2
-    resumed_summary = trainer.train_run(broken, resume=True)
+    resumed_summary = trainer.train_run(broken, resume=True, eval_every=2)
     return spec, whole, broken, whole_summary, resumed_summary
 
 
@@ -76,6 +76,9 @@ def test_resume_gives_the_uninterrupted_result(sac_runs):
     rows_a = [json.loads(line) for line in whole.metrics.read_text().splitlines()]
     rows_b = [json.loads(line) for line in broken.metrics.read_text().splitlines()]
     assert len(rows_a) == 4 * 2 and without_wall_clock(rows_a) == without_wall_clock(rows_b)
+    evaluated = [r["chunk"] for r in rows_a if "eval_score" in r]
+    assert evaluated == [1, 1, 3, 3]  # every 2nd chunk, both seeds
+    assert rows_a[-1]["eval_score"] == pytest.approx(whole_summary["eval_return"][1], rel=1e-5)
     assert whole_summary["eval_return"] == resumed_summary["eval_return"]
     assert whole.curves.stat().st_size > 10_000 and any(whole.tensorboard.glob("seed1/events*"))
 
@@ -162,7 +165,10 @@ def test_cli_trains_exports_and_evaluates_on_harvest(tmp_path, capsys):
     fast = ("control_dt_s=0.02", "episode_s=0.2")
     config = ("num_envs=4", "buffer_size=256", "batch_size=16", "hidden=(16,16)", "learning_starts=8",
               "chunk_train_steps=2", "eval_episodes=4")
-    cli.train("harvest", algo="sac", total_env_steps=16, config=config, override=fast, out=out, preset="cpu")
+    cli.train("harvest", algo="sac", total_env_steps=16, config=config, override=fast, out=out, preset="cpu",
+              eval_every=1)
+    rows = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines()]
+    assert [r["chunk"] for r in rows] == [0, 1] and 0 <= rows[-1]["eval_success"] <= 1
     cli.export(out)
     cli.evaluate("harvest", policy=(f"osc_rl={out}",), episodes=4, override=fast, out=table)
     result = json.loads(table.read_text())

@@ -39,7 +39,6 @@ from mjx_harvest.agents import chunks
 from mjx_harvest.agents.running_stats import RunningStats, init_stats, normalize, update_stats
 from mjx_harvest.config import TaskConfig, require
 from mjx_harvest.env import Env, State
-from mjx_harvest.evaluate import make_evaluate
 from mjx_harvest.wrappers import training_env
 
 @dataclasses.dataclass(frozen=True)
@@ -344,10 +343,9 @@ def deterministic_policy(config: PPOConfig, env: Env, train_state: TrainState) -
     return lambda obs: act(params, obs, jax.random.PRNGKey(0), True)
 
 
-def evaluate_policy(config: PPOConfig, env: Env, train_state: TrainState, key: jax.Array) -> jax.Array:
-    """Returns [eval_episodes] of the deterministic policy on ``env``."""
-    act = deterministic_policy(config, env, train_state)
-    return make_evaluate(env, lambda state: act(state.obs), config.eval_episodes)(key)["score"]
+def evaluate_policy(config: PPOConfig, env: Env, train_state: TrainState, key: jax.Array) -> dict[str, jax.Array]:
+    """Per-episode totals [eval_episodes] of the deterministic policy on bare ``env``."""
+    return chunks.evaluate_actor(env, deterministic_policy(config, env, train_state), config.eval_episodes, key)
 
 
 def make_chunked(config: PPOConfig, env: Env) -> chunks.Chunked:

@@ -33,7 +33,6 @@ from mjx_harvest.agents.sac.losses import Transition, actor_loss, alpha_loss, cr
 from mjx_harvest.agents.sac.networks import Params, SACNetworks, make_inference_fn, make_sac_networks
 from mjx_harvest.config import TaskConfig, require
 from mjx_harvest.env import Env, State
-from mjx_harvest.evaluate import make_evaluate
 from mjx_harvest.wrappers import training_env
 
 Metrics = dict[str, jax.Array]
@@ -282,10 +281,9 @@ def deterministic_policy(config: SACConfig, env: Env, ts: TrainState) -> Callabl
     return lambda obs: inference((obs_stats, ts.actor_params), obs, jax.random.PRNGKey(0), True)
 
 
-def evaluate_policy(config: SACConfig, env: Env, ts: TrainState, key: jax.Array) -> jax.Array:
-    """Returns [eval_episodes] of the deterministic policy on bare ``env``."""
-    act = deterministic_policy(config, env, ts)
-    return make_evaluate(env, lambda state: act(state.obs), config.eval_episodes)(key)["score"]
+def evaluate_policy(config: SACConfig, env: Env, ts: TrainState, key: jax.Array) -> dict[str, jax.Array]:
+    """Per-episode totals [eval_episodes] of the deterministic policy on bare ``env``."""
+    return chunks.evaluate_actor(env, deterministic_policy(config, env, ts), config.eval_episodes, key)
 
 
 def make_chunked(config: SACConfig, env: Env) -> chunks.Chunked:
