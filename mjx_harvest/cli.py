@@ -25,7 +25,7 @@ from mjx_harvest.evaluate import make_evaluate
 from mjx_harvest.overrides import parse_overrides
 from mjx_harvest.policies import EvalPolicy, resolve
 from mjx_harvest.run_dir import RunDir, RunSpec
-from mjx_harvest.trainer import TrainingDiverged, export_run, train_run
+from mjx_harvest.trainer import TrainingDiverged, export_run, plot_curves, train_run
 
 console = Console()
 
@@ -201,10 +201,21 @@ def export(run_dir: Annotated[Path, tyro.conf.Positional], seed: int | None = No
     console.print(f"exported seed {chosen} to {run.policy} (load it with mjx_harvest.load_policy)")
 
 
+def plot(run_dir: Annotated[Path, tyro.conf.Positional]) -> None:
+    """Plots a run's learning curves from its metrics.jsonl into RUN_DIR/curves.png.
+
+    Args:
+      run_dir: the run directory.
+    """
+    run = RunDir(run_dir)
+    plot_curves(run, run.read_spec())
+    console.print(f"wrote {run.curves}")
+
+
 def main() -> None:
     """Entry point of the ``mjx-harvest`` console script."""
     try:
-        tyro.extras.subcommand_cli_from_dict({"train": train, "export": export, "eval": evaluate},
+        tyro.extras.subcommand_cli_from_dict({"train": train, "export": export, "eval": evaluate, "plot": plot},
                                              prog="mjx-harvest")
     except (ValueError, TypeError, FileNotFoundError, FileExistsError, CheckpointError, TrainingDiverged) as error:
         raise SystemExit(f"error: {error}") from None

@@ -10,10 +10,10 @@ import jax
 PRESETS: dict[tuple[str, str], dict[str, dict]] = {
     ("harvest", "sac"): {
         "cpu": dict(num_envs=16, total_env_steps=1024, buffer_size=100_000, batch_size=128, updates_per_step=4,
-                    learning_starts=256, chunk_train_steps=16, eval_episodes=16),
+                    learning_starts=256, init_alpha=0.05, chunk_train_steps=16, eval_episodes=16),
         "gpu": dict(num_envs=1024, total_env_steps=409_600, buffer_size=1_000_000, batch_size=1024,
-                    updates_per_step=32, learning_starts=20_480, learning_rate=3e-4, chunk_train_steps=20,
-                    eval_episodes=256),
+                    updates_per_step=32, learning_starts=20_480, learning_rate=3e-4, init_alpha=0.05,
+                    chunk_train_steps=20, eval_episodes=256),
     },
     ("harvest", "ppo"): {
         "cpu": dict(num_envs=16, unroll_length=10, num_minibatches=4, total_env_steps=2560, chunk_train_steps=2,

@@ -15,6 +15,7 @@ import dataclasses
 import json
 import math
 import time
+import warnings
 from typing import Any, Callable
 
 import jax
@@ -22,7 +23,6 @@ import numpy as np
 
 from mjx_harvest import checkpoints, registry
 from mjx_harvest.algorithms import get_algorithm
-from mjx_harvest.curves import plot_run
 from mjx_harvest.env import Env
 from mjx_harvest.export import export_policy
 from mjx_harvest.metrics_log import MetricsLog
@@ -146,12 +146,23 @@ def finish(run_dir: RunDir, spec: RunSpec, compiled: Compiled, state: Any, wall_
     returns = evaluate_seeds(spec, compiled, state)["eval_score"]
     best = int(np.nanargmax(returns)) if not np.all(np.isnan(returns)) else 0
     export_seed(run_dir, spec, compiled.env, jax.tree.map(lambda x: x[best], state), best)
-    plot_run(run_dir.metrics, run_dir.curves, f"{spec.task} / {spec.algo}")
+    plot_curves(run_dir, spec)
     summary = {"task": spec.task, "algo": spec.algo, "seeds": spec.seeds,
                "eval_return": [None if math.isnan(r) else float(r) for r in returns], "best_seed": best,
                "wall_clock_s": wall_clock_s, "env_steps": int(np.asarray(state.env_steps)[best])}
     (run_dir.root / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary
+
+
+def plot_curves(run_dir: RunDir, spec: RunSpec) -> None:
+    """Writes ``curves.png``; where matplotlib is missing (a bare GPU image), says how to
+    plot later instead (``mjx-harvest plot RUN_DIR`` where it is installed)."""
+    try:
+        from mjx_harvest.curves import plot_run
+    except ImportError as error:
+        warnings.warn(f"no {run_dir.curves} ({error}); plot it later with `mjx-harvest plot {run_dir.root}`")
+        return
+    plot_run(run_dir.metrics, run_dir.curves, f"{spec.task} / {spec.algo}")
 
 
 def export_seed(run_dir: RunDir, spec: RunSpec, env: Env, seed_state: Any, seed: int) -> None:
