@@ -61,7 +61,8 @@ from mujoco import mjx
 
 from mjx_harvest import control, registry
 from mjx_harvest.config import TaskConfig, require
-from mjx_harvest.env import Env, State
+from mjx_harvest.env import State
+from mjx_harvest.mjx_env import MjxEnv
 from mjx_harvest.envs import ball_balance_scene as scene
 
 NUM_JOINTS = 7
@@ -151,16 +152,11 @@ def _quat_rate(quat: jax.Array, omega: jax.Array) -> jax.Array:
     return 0.5 * jnp.concatenate([-(omega @ v)[None], w * omega + jnp.cross(omega, v)])
 
 
-class BallBalanceEnv(Env):
+class BallBalanceEnv(MjxEnv):
     """Gen3 ball balancing past a brick; see the module docstring."""
 
     def __init__(self, config: BallBalanceConfig):
-        super().__init__(config)
-        self.mj_model = scene.build_model(config.brick_azimuth_rad, config.brick_reach_m)
-        self.model = mjx.put_model(self.mj_model)
-        self.physics_dt_s = float(self.mj_model.opt.timestep)
-        self.substeps = int(round(config.control_dt_s / self.physics_dt_s))
-        self._episode_steps = int(round(config.episode_s / config.control_dt_s))
+        super().__init__(config, scene.build_model(config.brick_azimuth_rad, config.brick_reach_m))
         m = self.mj_model
         self.plate_body = m.body(scene.PLATE_BODY).id
         self.plate_site = m.site(scene.PLATE_SITE).id
@@ -193,10 +189,6 @@ class BallBalanceEnv(Env):
     @property
     def action_size(self) -> int:
         return 2 if self.config.action_mode == "wrist" else 3 + NUM_JOINTS
-
-    @property
-    def episode_length(self) -> int:
-        return self._episode_steps
 
     def ball_start_qpos(self, offset_xy: jax.Array) -> jax.Array:
         """[7] free-joint qpos of the ball at rest on the level plate, ``offset_xy`` [2] (m)

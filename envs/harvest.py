@@ -40,7 +40,8 @@ from mujoco import mjx
 from mjx_harvest.envs import harvest_scene as scene
 from mjx_harvest import control, registry
 from mjx_harvest.config import TaskConfig, require
-from mjx_harvest.env import Env, State
+from mjx_harvest.env import State
+from mjx_harvest.mjx_env import MjxEnv
 
 # FR3 "ready" posture (rad), hand pointing down in front of the base.
 HOME_QPOS = (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785)
@@ -112,16 +113,11 @@ def default_config() -> HarvestConfig:
     return HarvestConfig()
 
 
-class HarvestEnv(Env):
+class HarvestEnv(MjxEnv):
     """FR3 fruit harvesting with OSC in the loop; see the module docstring."""
 
     def __init__(self, config: HarvestConfig):
-        super().__init__(config)
-        self.mj_model = scene.build_model(config.n_branches, config.n_leaves)
-        self.model = mjx.put_model(self.mj_model)
-        self.physics_dt_s = float(self.mj_model.opt.timestep)
-        self.substeps = int(round(config.control_dt_s / self.physics_dt_s))
-        self._episode_steps = int(round(config.episode_s / config.control_dt_s))
+        super().__init__(config, scene.build_model(config.n_branches, config.n_leaves))
         self.tcp_site = mujoco.mj_name2id(self.mj_model, mujoco.mjtObj.mjOBJ_SITE, scene.TCP_SITE)
         self.torque_limit_nm = np.asarray(self.mj_model.actuator_ctrlrange[:, 1])
         self.home_qpos = np.asarray(HOME_QPOS)
@@ -138,10 +134,6 @@ class HarvestEnv(Env):
     @property
     def action_size(self) -> int:
         return 3 + NUM_JOINTS if self.config.null_space else 3
-
-    @property
-    def episode_length(self) -> int:
-        return self._episode_steps
 
     def reset(self, key: jax.Array, params: HarvestParams | None = None) -> State:
         params = self.default_params() if params is None else params
