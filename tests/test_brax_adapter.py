@@ -1,0 +1,183 @@
+"""The brax adapter and the ours-vs-brax benchmark (benchmarks/): the adapter steps as our
+env does, brax's wrappers end episodes where ours do, brax's PPO trains on it, the jax shim
+matches jax's own function, and the benchmark's main runs end to end on point_reach."""
+
+import dataclasses
+import json
+import sys
+import types
+import warnings
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from brax.envs.wrappers.training import wrap as brax_wrap
+
+import mjx_harvest
+from mjx_harvest.agents.ppo import PPOConfig
+from mjx_harvest.config import TaskConfig
+from mjx_harvest.env import Env, State
+from mjx_harvest.wrappers import AutoReset, Batched
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+import brax_compat  # noqa: E402
+import trainer_vs_brax  # noqa: E402
+from brax_adapter import BraxAdapter  # noqa: E402
+
+
+@dataclasses.dataclass(frozen=True)
+class TriggerConfig(TaskConfig):
+    episode_steps: int = 3
+
+
+class TriggerEnv(Env):
+    """Terminates when action[0] > 0.5, else truncates after ``episode_steps`` steps (like
+    harvest: a termination in the last step is no truncation). Observation: [step count]."""
+
+    def default_params(self):
+        return jnp.zeros(())
+
+    observation_size = property(lambda self: 1)
+    action_size = property(lambda self: 1)
+    episode_length = property(lambda self: self.config.episode_steps)
+
+    def reset(self, key, params=None):
+        zero = jnp.zeros(())
+        info = {"key": key, "steps": jnp.zeros((), jnp.int32), "truncated": zero}
+        return State(data=zero, obs=jnp.zeros(1), reward=zero, done=zero, metrics={"hit": zero}, info=info,
+                     params=self.default_params() if params is None else params)
+
+    def step(self, state, action):
+        steps = state.info["steps"] + 1
+        hit = (action[0] > 0.5).astype(jnp.float32)
+        truncated = (steps >= self.config.episode_steps) * (1.0 - hit)
+        return state.replace(obs=steps.astype(jnp.float32)[None], reward=action[0], done=jnp.maximum(hit, truncated),
+                             metrics={"hit": hit}, info={**state.info, "steps": steps, "truncated": truncated})
+
+
+def test_brax_wrappers_end_episodes_where_ours_do():
+    """Time limit at step 3, a termination at step 1 of episode 2, and one in the last step
+    of episode 3 (no truncation): hand-worked done and truncation, equal to our AutoReset's."""
+    env = TriggerEnv(TriggerConfig())
+    actions = jnp.array([0, 0, 0, 1, 0, 0, 1, 0], jnp.float32)[:, None, None]  # [T, batch 1, act 1]
+    expected_done = [0, 0, 1, 1, 0, 0, 1, 0]
+    expected_truncation = [0, 0, 1, 0, 0, 0, 0, 0]
+    brax_env = brax_wrap(BraxAdapter(env), episode_length=env.episode_length)
+    ours = Batched(AutoReset(env), 1)
+    key = jax.random.PRNGKey(0)
+    brax_state, our_state = brax_env.reset(key[None]), ours.reset(key)
+    done, truncation, our_done, our_truncated = [], [], [], []
+    for action in actions:
+        brax_state, our_state = brax_env.step(brax_state, action), ours.step(our_state, action)
+        done.append(float(brax_state.done[0]))
+        truncation.append(float(brax_state.info["truncation"][0]))
+        our_done.append(float(our_state.done[0]))
+        our_truncated.append(float(our_state.info["truncated"][0]))
+    assert done == our_done == expected_done
+    assert truncation == our_truncated == expected_truncation
+
+
+def test_adapter_reset_and_step_equal_our_env():
+    env = mjx_harvest.make("point_reach", episode_steps=4)
+    adapter = BraxAdapter(env)
+    key = jax.random.PRNGKey(3)
+    actions = jax.random.uniform(jax.random.PRNGKey(4), (6, env.action_size), minval=-1.0, maxval=1.0)
+    ours, theirs = jax.jit(env.reset)(key), jax.jit(adapter.reset)(key)
+    step, brax_step = jax.jit(env.step), jax.jit(adapter.step)
+    np.testing.assert_array_equal(theirs.obs, ours.obs)
+    assert (adapter.observation_size, adapter.action_size, adapter.episode_length) == (4, 2, 4)
+    for action in actions:  # past the time limit: the bare adapter leaves it to brax's EpisodeWrapper
+        ours, theirs = step(ours, action), brax_step(theirs, action)
+        np.testing.assert_array_equal(theirs.obs, ours.obs)
+        np.testing.assert_array_equal(theirs.reward, ours.reward)
+        np.testing.assert_array_equal(theirs.done + theirs.info["truncation"], ours.done)
+        np.testing.assert_array_equal(theirs.metrics["distance_m"], ours.metrics["distance_m"])
+
+
+@pytest.fixture
+def shimmed():
+    """brax's trainers with the shim in place of jax's function, as on jax >= 0.10 (and
+    without the recompilation that jax 0.9.2's mesh axis name costs, see brax_compat)."""
+    jax.device_put_replicated = brax_compat.device_put_replicated
+    yield
+    del jax.device_put_replicated  # jax's own again, behind its module __getattr__
+
+
+def test_brax_ppo_trains_on_the_adapter_and_reports_our_metrics(shimmed):
+    """brax's PPO through the benchmark's translation of our config: two epochs of one
+    train step (8 envs x 5 steps), evaluated before, between and after."""
+    env = mjx_harvest.make("point_reach")
+    config = PPOConfig().validated(num_envs=8, unroll_length=5, num_minibatches=2, update_epochs=1,
+                                   total_env_steps=80, chunk_train_steps=1, hidden=(16,), eval_episodes=4)
+    reports = []
+    trainer_vs_brax.train_brax(env, "ppo", config, lambda step, metrics: reports.append((step, metrics)), seed=0)
+    assert [step for step, _ in reports] == [0, 40, 80]
+    for _, metrics in reports:
+        assert metrics["eval/avg_episode_length"] == env.episode_length
+        # the return sums -distance over the 50 steps of a full episode
+        assert metrics["eval/episode_reward"] == pytest.approx(-metrics["eval/episode_distance_m"], rel=1e-5)
+        assert metrics["eval/episode_distance_m"] > 0
+
+
+def test_shim_matches_jax_device_put_replicated(monkeypatch):
+    devices = jax.local_devices()
+    tree = {"a": jnp.arange(3.0), "b": (np.int32(7), jnp.ones((2, 2)))}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)  # jax 0.9.2 warns: it goes in 0.10
+        reference = jax.device_put_replicated(tree, devices)
+    shimmed = brax_compat.device_put_replicated(tree, devices)
+    for ref, got in zip(jax.tree.leaves(reference), jax.tree.leaves(shimmed)):
+        assert (got.shape, got.dtype) == (ref.shape, ref.dtype)
+        np.testing.assert_array_equal(got, ref)
+        assert got.sharding.device_set == ref.sharding.device_set
+        assert got.sharding.spec == (brax_compat.BRAX_PMAP_AXIS,)
+    assert not brax_compat.install()  # this jax (0.9.2) still has its own
+    bare_jax = types.SimpleNamespace()  # a jax without the function, as jax >= 0.10
+    monkeypatch.setattr(brax_compat, "jax", bare_jax)
+    assert brax_compat.install() and bare_jax.device_put_replicated is brax_compat.device_put_replicated
+
+
+def make_run(budget_s=100.0, warmup=0):
+    target = trainer_vs_brax.Target("score", -1.0)
+    return trainer_vs_brax.Run("ours", "sac", {}, {}, target, budget_s=budget_s, warmup_env_steps=warmup)
+
+
+def test_run_stops_at_target_or_before_the_budget_and_measures_steady_throughput():
+    run = make_run(warmup=150)
+    assert not run.record(wall_s=30.0, env_steps=100, train_s=25.0, value=-9.0)  # compiled in here
+    assert not run.record(wall_s=40.0, env_steps=200, train_s=30.0, value=-5.0)
+    assert run.env_steps_per_s is None  # one point past the warm-up
+    assert not run.record(wall_s=50.0, env_steps=300, train_s=35.0, value=-2.0)
+    assert run.env_steps_per_s == pytest.approx(100 / 5.0)
+    assert run.record(wall_s=60.0, env_steps=400, train_s=40.0, value=-0.5)
+    assert (run.stopped, run.time_to_target_s, run.best_value) == ("target", 60.0, -0.5)
+    late = make_run(budget_s=65.0)
+    for wall_s, steps in ((40.0, 100), (50.0, 200)):
+        late.record(wall_s=wall_s, env_steps=steps, train_s=wall_s / 2, value=-3.0)
+    assert late.record(wall_s=60.0, env_steps=300, train_s=30.0, value=-3.0)  # 60 + 10 > 65
+    assert (late.stopped, late.time_to_target_s) == ("budget", None)
+
+
+def test_main_runs_end_to_end_on_point_reach(shimmed, tmp_path):
+    """SAC (the algorithm with a warm-up) with a target no return reaches: three evaluations
+    each, the JSON after them; brax's PPO path is the test above."""
+    out = tmp_path / "trainer_vs_brax.json"
+    trainer_vs_brax.main(task="point_reach", algos=("sac",), num_envs=8, budget_s=120.0,
+                         sweep=("sac:total_env_steps=1536 hidden=(16,16) buffer_size=2048 learning_starts=256 "
+                                "batch_size=16 updates_per_step=1",),
+                         eval_every_env_steps=512, eval_episodes=4, target_metric="score", target_threshold=0.0,
+                         out=out)
+    result = json.loads(out.read_text())
+    assert {"device", "date", "commit", "command"} <= set(result) and result["task"] == "point_reach"
+    entry = result["sac"]
+    assert entry["ours_time_to_target_s"] is None and entry["brax_time_to_target_s"] is None  # returns are < 0
+    assert "brax did not reach" in entry["note"] and entry["num_envs"] == 8
+    for trainer in ("ours", "brax"):
+        assert entry[f"{trainer}_env_steps_per_s"] > 0 and entry[f"{trainer}_best_score"] < 0
+    runs = result["sweep"]["sac"]
+    assert [r["trainer"] for r in runs] == ["ours", "brax"]
+    assert all(r["stopped"] == "total_env_steps" and r["curve"][-1]["env_steps"] == 1536 for r in runs)
+    with pytest.raises(SystemExit, match="target-metric"):  # harvest's success: point_reach has none
+        trainer_vs_brax.main(task="point_reach", out=out)
