@@ -28,15 +28,14 @@ PRESETS: dict[tuple[str, str], dict[str, dict]] = {
     ("point_reach", "ppo"): {
         "cpu": dict(num_envs=32, unroll_length=16, total_env_steps=200_000, chunk_train_steps=39),
     },
-    # The paper's SAC (batch 128, Adam 1e-4, gamma 0.99, clip 1, replay 1e6) on the CPU;
-    # init_alpha 0.05 instead of 1 (at Adam 1e-4 the temperature takes ~100k steps to fall
-    # from 1, while the reward is at most 1 per step). The GPU run departs from the paper
-    # in batch 512 and Adam 3e-4 (more parallel envs, far more data per update step).
+    # The paper's SAC (two critics, batch 128, Adam 1e-4, gamma 0.99, clip 1) on the CPU, its
+    # default temperature 1 kept (0.05 learnt slower here). The GPU run departs from the paper
+    # in batch 512 and Adam 3e-4: far more data per update step from 1024 parallel envs.
     ("ball_balance", "sac"): {
         "cpu": dict(num_envs=32, total_env_steps=200_000, buffer_size=200_000, batch_size=128, updates_per_step=8,
-                    learning_starts=5_000, init_alpha=0.05, chunk_train_steps=250, eval_episodes=16),
+                    learning_starts=5_000, chunk_train_steps=250, eval_episodes=16),
         "gpu": dict(num_envs=1024, total_env_steps=4_096_000, buffer_size=1_000_000, batch_size=512,
-                    learning_rate=3e-4, updates_per_step=32, learning_starts=102_400, init_alpha=0.05,
+                    learning_rate=3e-4, updates_per_step=32, learning_starts=102_400,
                     chunk_train_steps=100, eval_episodes=256),
     },
 }

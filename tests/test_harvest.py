@@ -155,5 +155,5 @@ def test_bad_config_names_the_field(overrides, message):
 
 
 def test_unknown_task_lists_the_registered_ones():
-    with pytest.raises(ValueError, match="registered tasks: harvest, point_reach"):
+    with pytest.raises(ValueError, match="registered tasks: ball_balance, harvest, point_reach"):
         mjx_harvest.make("harvset")
