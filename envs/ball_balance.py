@@ -33,15 +33,25 @@ plate's orientation quaternion (w, x, y, z) in the world frame (4) and its time 
 Reward per agent step, the paper's three terms plus a collision penalty, every raw term in
 ``metrics``::
 
-    r = w_ball * exp(-k_ball (x^2 + y^2)) - w_tilt * tilt^2 - w_effort * |a|^2 - r_collision * collision
+    r = w_ball * exp(-k_ball (x^2 + y^2)) - w_tilt * tilt^2 - w_effort * |a|^2
+        - r_collision * collision - r_ball_off * ball_off
 
 x, y [m]: the ball in the plate frame; tilt [rad]: the angle between the plate's normal and
 the vertical (the example's roll^2 + pitch^2 + yaw^2 to second order, without yaw, which the
 sweep turns on purpose); |a|^2 the squared normalised action. The MATLAB example writes the
 first term exp(-0.001 (x^2 + y^2)), flat across the plate with x, y in metres; we read its
 0.001 per mm^2, so ``k_ball = 1000 /m^2``: 1 at the centre, 0.90 at 1 cm, 0.41 at 3 cm,
-0.08 at 5 cm, so the reward prefers the centre. ``r_collision`` (default 20: the best
-reward of 20 agent steps) comes on top of the reward lost by ending early.
+0.08 at 5 cm, so the reward prefers the centre. ``r_collision`` and ``r_ball_off`` (default
+20 each: the best reward of 20 agent steps) come on top of the reward lost by ending
+early; without the second, dropping the ball just before the brick would be the cheaper
+way out of a collision, an optimum SAC found in CPU trials.
+
+The brick's top rises ``brick_overlap_m`` (default 1 cm) above the level plate's
+underside: a level plate hits it, a pitch of about 1.6 degrees clears it. With the 2.1 cm
+of a brick standing on the floor, clearing needs 3.4 degrees for 1.24 s per pass, over
+which the ball rolls 0.23 m from rest, further than the plate's half-width: only a timed
+throw of the ball gets through (a scripted one did, 30 of 32 episodes), which we judged
+beyond the task's intent.
 
 The episode ends when the ball leaves the plate (its centre beyond an edge in x or y, or
 below the top surface: ``ball_off``), when the brick touches the plate or any arm capsule
@@ -80,12 +90,14 @@ class BallBalanceConfig(TaskConfig):
     ball_start_m: float = 0.125  # the ball starts uniform in [-this, this]^2 on the plate
     brick_azimuth_rad: float = 0.6  # joint 1 angle at which the plate is over the brick
     brick_reach_m: float = 0.04  # how far the brick reaches in under the plate's far edge
+    brick_overlap_m: float = 0.01  # how far the brick's top rises above the level plate's underside
     # Traced parameters (BallBalanceParams), defaults:
     k_ball: float = 1000.0
     w_ball: float = 1.0
     w_tilt: float = 0.1
     w_effort: float = 0.05
     r_collision: float = 20.0
+    r_ball_off: float = 20.0
     wrist_torque_nm: tuple = (2.0, 0.5)
     hold_kp: tuple = (800.0, 1000.0, 400.0, 500.0, 50.0, 40.0, 11.0)
     hold_kd: tuple = (40.0, 50.0, 20.0, 25.0, 2.5, 2.7, 0.76)
@@ -104,8 +116,8 @@ class BallBalanceConfig(TaskConfig):
         half = scene.PLATE_HALF_SIZE_M[0]
         require(0 <= self.ball_start_m <= half, "ball_start_m", f"in [0, {half}] m (on the plate)", self.ball_start_m)
         require(self.sweep_period_s > 0, "sweep_period_s", "> 0 s", self.sweep_period_s)
-        for name in ("k_ball", "w_ball", "w_tilt", "w_effort", "r_collision", "osc_kp", "osc_kd",
-                     "target_offset_m", "brick_reach_m"):
+        for name in ("k_ball", "w_ball", "w_tilt", "w_effort", "r_collision", "r_ball_off", "osc_kp", "osc_kd",
+                     "target_offset_m", "brick_reach_m", "brick_overlap_m"):
             require(getattr(self, name) >= 0, name, ">= 0", getattr(self, name))
         for name, size in (("wrist_torque_nm", 2), ("hold_kp", NUM_JOINTS), ("hold_kd", NUM_JOINTS),
                            ("tau_null_scale_nm", NUM_JOINTS)):
@@ -123,6 +135,7 @@ class BallBalanceParams:
     w_tilt: jax.Array
     w_effort: jax.Array
     r_collision: jax.Array
+    r_ball_off: jax.Array
     wrist_torque_nm: jax.Array
     hold_kp: jax.Array
     hold_kd: jax.Array
@@ -156,7 +169,8 @@ class BallBalanceEnv(MjxEnv):
     """Gen3 ball balancing past a brick; see the module docstring."""
 
     def __init__(self, config: BallBalanceConfig):
-        super().__init__(config, scene.build_model(config.brick_azimuth_rad, config.brick_reach_m))
+        super().__init__(config, scene.build_model(config.brick_azimuth_rad, config.brick_reach_m,
+                                                  config.brick_overlap_m))
         m = self.mj_model
         self.plate_body = m.body(scene.PLATE_BODY).id
         self.plate_site = m.site(scene.PLATE_SITE).id
@@ -323,7 +337,7 @@ class BallBalanceEnv(MjxEnv):
             "nan_action": nan_action.astype(jnp.float32),
         }
         reward = (params.w_ball * metrics["ball_reward"] - params.w_tilt * metrics["tilt_rad2"]
-                  - params.w_effort * metrics["effort"] - params.r_collision * collision)
+                  - params.w_effort * metrics["effort"] - params.r_collision * collision - params.r_ball_off * off)
         info = {**state.info, "steps": steps, "truncated": truncated}
         done = jnp.maximum(jnp.maximum(collision, off), truncated)
         return state.replace(data=data, obs=self._observe(data), reward=reward, done=done, metrics=metrics,

@@ -13,10 +13,12 @@ axis across the arm, raising or lowering its far edge) and joint 7 rolls it (abo
 flange axis). Plate frame: x along the flange axis away from the arm, z the plate's normal
 (up when level), origin at the plate's centre.
 
-The brick (0.08 x 0.08 x 0.3 m) stands on the floor at the azimuth ``brick_azimuth_rad``
-that joint 1 sweeps through, under the plate's far edge: it reaches ``brick_reach_m`` in
-from that edge, and with the plate level at ``HOLD_QPOS`` its top is 2.1 cm above the
-plate's underside (``brick_overlap_m``), so a level plate runs into it. Raising the far
+The brick (0.08 x 0.08 x 0.3 m) stands at the azimuth ``brick_azimuth_rad`` that joint 1
+sweeps through, under the plate's far edge: it reaches ``brick_reach_m`` in from that edge,
+and its top rises ``brick_overlap_m`` above the underside of the plate held level at
+``HOLD_QPOS`` (the plate's underside is 0.279 m above the floor, so a brick standing on
+the floor would overlap it by 2.1 cm; a smaller overlap sinks the brick's foot into the
+floor, which nothing touches), so a level plate runs into it. Raising the far
 edge by pitching (joint 6) clears it; rolling (joint 7) alone does not, as the brick
 passes under the plate's middle too.
 """
@@ -86,9 +88,18 @@ def _add_pairs(spec: mujoco.MjSpec) -> None:
         spec.add_pair(geomname1=BRICK_GEOM, geomname2=name, condim=1)
 
 
-def brick_position(model: mujoco.MjModel, azimuth_rad: float, reach_m: float) -> np.ndarray:
-    """[3] brick centre (m): on the floor under the far edge of the level plate, reaching
-    ``reach_m`` in from that edge, when joint 1 is at ``azimuth_rad``."""
+def _plate_underside_m(model: mujoco.MjModel) -> float:
+    """Height (m) of the underside of the plate held level at HOLD_QPOS."""
+    data = mujoco.MjData(model)
+    data.qpos[:len(HOLD_QPOS)] = HOLD_QPOS
+    mujoco.mj_kinematics(model, data)
+    return float(data.xpos[model.body(PLATE_BODY).id][2] - PLATE_HALF_SIZE_M[2])
+
+
+def brick_position(model: mujoco.MjModel, azimuth_rad: float, reach_m: float, overlap_m: float) -> np.ndarray:
+    """[3] brick centre (m): under the far edge of the level plate, reaching ``reach_m`` in
+    from that edge when joint 1 is at ``azimuth_rad``, its top ``overlap_m`` above the
+    plate's underside."""
     data = mujoco.MjData(model)
     data.qpos[:len(HOLD_QPOS)] = HOLD_QPOS
     data.qpos[0] = azimuth_rad
@@ -96,23 +107,20 @@ def brick_position(model: mujoco.MjModel, azimuth_rad: float, reach_m: float) ->
     plate = model.body(PLATE_BODY).id
     outward = data.xmat[plate].reshape(3, 3)[:, 0]
     centre = data.xpos[plate] + outward * (PLATE_HALF_SIZE_M[0] + BRICK_HALF_SIZE_M[0] - reach_m)
-    return np.array([centre[0], centre[1], BRICK_HALF_SIZE_M[2]])
+    return np.array([centre[0], centre[1], _plate_underside_m(model) + overlap_m - BRICK_HALF_SIZE_M[2]])
 
 
-def build_model(brick_azimuth_rad: float, brick_reach_m: float) -> mujoco.MjModel:
+def build_model(brick_azimuth_rad: float, brick_reach_m: float, brick_overlap_m: float) -> mujoco.MjModel:
     """Compiles the scene with the brick placed by ``brick_position``."""
     spec = mujoco.MjSpec.from_file(str(asset_path("ball_balance", "scene.xml")))
     _add_plate(spec)
     _add_pairs(spec)
     model = spec.compile()
-    model.body_pos[model.body(BRICK_BODY).id] = brick_position(model, brick_azimuth_rad, brick_reach_m)
+    model.body_pos[model.body(BRICK_BODY).id] = brick_position(model, brick_azimuth_rad, brick_reach_m,
+                                                               brick_overlap_m)
     return model
 
 
 def brick_overlap_m(model: mujoco.MjModel) -> float:
     """How far (m) the brick's top rises above the underside of the plate held at HOLD_QPOS."""
-    data = mujoco.MjData(model)
-    data.qpos[:len(HOLD_QPOS)] = HOLD_QPOS
-    mujoco.mj_kinematics(model, data)
-    underside = data.xpos[model.body(PLATE_BODY).id][2] - PLATE_HALF_SIZE_M[2]
-    return 2 * BRICK_HALF_SIZE_M[2] - underside
+    return float(model.body_pos[model.body(BRICK_BODY).id][2] + BRICK_HALF_SIZE_M[2] - _plate_underside_m(model))

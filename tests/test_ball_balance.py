@@ -89,9 +89,12 @@ def test_scene_plate_level_at_hold_and_brick_above_its_underside(ball_balance_en
     env = ball_balance_env
     np.testing.assert_allclose(env.plate_home_mat[:, 2], [0, 0, 1], atol=1e-9)  # normal up
     np.testing.assert_allclose(env.plate_home_mat[:, 0] @ [1, 0, 0], 1, atol=1e-9)  # x outward
-    # Underside 0.2815 - 0.0025 m, brick top 0.3 m (hand-worked from the FK at HOLD_QPOS).
-    assert 0.015 < scene.brick_overlap_m(env.mj_model) < 0.025
+    # Underside 0.2815 - 0.0025 m (hand-worked from the FK at HOLD_QPOS), brick top 1 cm above.
     m = env.mj_model
+    top = m.body_pos[m.body(scene.BRICK_BODY).id][2] + scene.BRICK_HALF_SIZE_M[2]
+    assert top == pytest.approx(0.279 + 0.01, abs=1e-3)
+    assert scene.brick_overlap_m(m) == pytest.approx(0.01, abs=1e-9)
+    assert scene.brick_overlap_m(scene.build_model(0.6, 0.04, 0.021)) == pytest.approx(0.021, abs=1e-9)
     assert m.body_mass[m.body(scene.BRICK_BODY).id] == pytest.approx(1.92)  # 0.08 * 0.08 * 0.3 * 1000
     assert m.body_mass[env.plate_body] == pytest.approx(0.2)
 
@@ -150,7 +153,7 @@ def test_reward_is_weighted_sum_of_logged_terms(ball_balance_env, ball_balance_f
     np.testing.assert_allclose(m["ball_dist_m"], dist, rtol=1e-5)
     np.testing.assert_allclose(m["ball_reward"], np.exp(-1000.0 * dist**2), rtol=1e-4)  # k_ball 1000 /m^2
     expected = p.w_ball * m["ball_reward"] - p.w_tilt * m["tilt_rad2"] - p.w_effort * m["effort"] \
-        - p.r_collision * m["collision"]
+        - p.r_collision * m["collision"] - p.r_ball_off * m["ball_off"]
     np.testing.assert_allclose(state.reward, expected, rtol=1e-6)
     # A centred ball scores 1, one at the plate's edge nothing (exp(-1000 * 0.125^2) = 1.6e-7).
     assert np.exp(-1000.0 * 0.01**2) == pytest.approx(0.905, abs=1e-3)
@@ -212,13 +215,16 @@ def _first_nominal_brick_touch_s(env, q6_offset_rad: float) -> float | None:
 
 def test_the_brick_is_in_the_way_of_a_level_plate(ball_balance_env, ball_balance_fns):
     """The PD baseline keeps the plate near level, so the sweep carries it into the brick
-    when the nominal sweep does (C MuJoCo: about 1.9 s); a far edge raised by 0.1 rad
-    (4 cm at the brick) clears it all the way; with the brick taken away the baseline keeps
+    when the nominal sweep does (C MuJoCo: about 1.9 s); with the brick's top 1 cm above the
+    plate's underside and the brick's inner face about 0.35 m from joint 6's axis, pitching
+    the far edge up by 0.04 rad (1.4 cm there) clears it all the way, by 0.02 rad (0.7 cm)
+    does not; with the brick taken away the baseline keeps
     the ball past that time."""
     env, (reset, step) = ball_balance_env, ball_balance_fns
     touch_s = _first_nominal_brick_touch_s(env, 0.0)
     assert touch_s is not None and 1.5 < touch_s < 2.5
-    assert _first_nominal_brick_touch_s(env, -0.1) is None
+    assert _first_nominal_brick_touch_s(env, -0.04) is None
+    assert _first_nominal_brick_touch_s(env, -0.02) is not None
     state = reset(jax.random.PRNGKey(5), env.default_params())
     state = state.replace(data=state.data.replace(qpos=state.data.qpos.at[:, 7:9].add(-0.5 * state.obs[:, 6:8])))
     policy = baselines.pd_policy()
