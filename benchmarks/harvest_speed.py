@@ -56,7 +56,7 @@ def osc_torques(env, n: int, state) -> jax.Array:
     return jax.lax.scan(body, state.data, None, n)[1]
 
 
-def measure(batch: int, repeats: int, physics_steps: int) -> dict:
+def measure(batch: int, repeats: int, physics_steps: int, still: bool) -> dict:
     """One row: raw and env physics steps per second at ``batch`` envs, ``physics_steps`` per call."""
     env = mjx_harvest.make("harvest", control_dt_s=physics_steps * 0.001)
     batched = Batched(env, batch)
@@ -76,7 +76,7 @@ def measure(batch: int, repeats: int, physics_steps: int) -> dict:
 
     torques = jax.jit(functools.partial(osc_torques, env, n))(state)
     raw_compile_s, raw_s = _timed(raw_replay, state.data, torques, repeats=repeats)
-    _, still_s = _timed(raw_still, state.data, repeats=repeats)
+    still_s = _timed(raw_still, state.data, repeats=repeats)[1] if still else float("nan")
     env_compile_s, env_s = _timed(batched.step, state, action, repeats=repeats)
     return {
         "batch": batch,
@@ -90,16 +90,17 @@ def measure(batch: int, repeats: int, physics_steps: int) -> dict:
 
 
 def main(batches: tuple[int, ...] = (1024, 4096, 16384, 65536), repeats: int = 3, physics_steps: int = 100,
-         out: Path = Path("benchmarks/results/harvest_speed.json")) -> None:
+         still: bool = True, out: Path = Path("benchmarks/results/harvest_speed.json")) -> None:
     """Measures every batch size in ``batches`` and writes the JSON after each.
 
     ``physics_steps`` per timed call (the env's agent period is set to match; 500 in the
-    task's default) keeps the largest batches within a few seconds a call.
+    task's default) keeps the largest batches within a few seconds a call. ``--no-still``
+    skips the still-arm program (one compilation less per batch).
     """
     console = Console()
     rows = []
     for batch in batches:
-        rows.append(measure(batch, repeats, physics_steps))
+        rows.append(measure(batch, repeats, physics_steps, still))
         console.print(rows[-1])
         write_json(out, {**provenance(), "physics_steps_per_call": physics_steps, "rows": rows})
     table = Table(title=f"harvest physics steps/s ({provenance()['device']})")
