@@ -76,13 +76,13 @@ def measure(batch: int, repeats: int, physics_steps: int, still: bool) -> dict:
 
     torques = jax.jit(functools.partial(osc_torques, env, n))(state)
     raw_compile_s, raw_s = _timed(raw_replay, state.data, torques, repeats=repeats)
-    still_s = _timed(raw_still, state.data, repeats=repeats)[1] if still else float("nan")
+    still_s = _timed(raw_still, state.data, repeats=repeats)[1] if still else None
     env_compile_s, env_s = _timed(batched.step, state, action, repeats=repeats)
     return {
         "batch": batch,
         "raw_mjx_steps_per_s": batch * n / raw_s,
         "env_physics_steps_per_s": batch * n / env_s,
-        "raw_still_steps_per_s": batch * n / still_s,
+        "raw_still_steps_per_s": batch * n / still_s if still_s else None,
         "env_over_raw": raw_s / env_s,
         "compile_s": env_compile_s,
         "raw_compile_s": raw_compile_s,
@@ -107,7 +107,7 @@ def main(batches: tuple[int, ...] = (1024, 4096, 16384, 65536), repeats: int = 3
     for col in ("batch", "raw mjx.step/s", "raw, arm still", "env step/s", "env/raw", "compile s"):
         table.add_column(col, justify="right")
     for r in rows:
-        table.add_row(str(r["batch"]), f"{r['raw_mjx_steps_per_s']:,.0f}", f"{r['raw_still_steps_per_s']:,.0f}",
+        table.add_row(str(r["batch"]), f"{r['raw_mjx_steps_per_s']:,.0f}", f"{r['raw_still_steps_per_s'] or float('nan'):,.0f}",
                       f"{r['env_physics_steps_per_s']:,.0f}",
                       f"{r['env_over_raw']:.0%}", f"{r['compile_s']:.1f}")
     console.print(table)
