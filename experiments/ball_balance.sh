@@ -13,5 +13,5 @@ RUNS=${RUNS:-runs}
 python -m mjx_harvest train ball_balance --algo sac --preset "$PRESET" --eval-every 10 --out "$RUNS/ball_balance_sac"
 python -m mjx_harvest train ball_balance --algo sac --preset "$PRESET" --eval-every 10 --override action_mode=osc \
   --out "$RUNS/ball_balance_sac_osc"
-python -m mjx_harvest eval ball_balance --policy pd sac="$RUNS/ball_balance_sac" \
+python -m mjx_harvest eval ball_balance --policy pd_baseline=pd sac="$RUNS/ball_balance_sac" \
   sac_osc="$RUNS/ball_balance_sac_osc" --episodes "$EPISODES"
