@@ -116,6 +116,18 @@ def train_run(run_dir: RunDir, spec: RunSpec | None = None, resume: bool = False
     start = time.perf_counter()
     compiled = compile_run(spec)
     mgr = checkpoints.manager(run_dir.checkpoints)
+    try:
+        state, wall_before = _run_chunks(run_dir, spec, compiled, mgr, resume, checkpoint_every, eval_every,
+                                         on_chunk, start)
+    finally:
+        mgr.close()
+    return finish(run_dir, spec, compiled, state, wall_before + time.perf_counter() - start)
+
+
+def _run_chunks(run_dir: RunDir, spec: RunSpec, compiled: Compiled, mgr, resume: bool, checkpoint_every: int,
+                eval_every: int, on_chunk, start: float) -> tuple[Any, float]:
+    """The chunks still to run, with metrics, NaN checks, evaluations and checkpoints;
+    returns the final state and the wall clock of earlier (resumed) sessions."""
     done, state, wall_before = _start(run_dir, spec, compiled, mgr, resume)
     log = MetricsLog(run_dir.metrics, run_dir.tensorboard, spec.seeds, keep_chunks=done)
     wall = lambda: wall_before + time.perf_counter() - start  # noqa: E731
@@ -138,7 +150,7 @@ def train_run(run_dir: RunDir, spec: RunSpec | None = None, resume: bool = False
                 on_chunk(chunk + 1, len(compiled.lengths), rows)
     finally:
         log.close()
-    return finish(run_dir, spec, compiled, state, wall())
+    return state, wall_before
 
 
 def finish(run_dir: RunDir, spec: RunSpec, compiled: Compiled, state: Any, wall_clock_s: float) -> dict:
@@ -183,7 +195,10 @@ def export_run(run_dir: RunDir, seed: int | None = None) -> int:
     if not 0 <= seed < spec.seeds:
         raise ValueError(f"--seed must be in [0, {spec.seeds - 1}] for this {spec.seeds}-seed run, got {seed}")
     compiled = compile_run(spec)
-    _, state, _ = checkpoints.restore_latest(checkpoints.manager(run_dir.checkpoints),
-                                             jax.eval_shape(compiled.init, seed_keys(spec)))
+    mgr = checkpoints.manager(run_dir.checkpoints)
+    try:
+        _, state, _ = checkpoints.restore_latest(mgr, jax.eval_shape(compiled.init, seed_keys(spec)))
+    finally:
+        mgr.close()
     export_seed(run_dir, spec, compiled.env, jax.tree.map(lambda x: x[seed], state), seed)
     return seed
