@@ -147,11 +147,6 @@ class BallBalanceParams:
     tau_null_scale_nm: jax.Array
 
 
-def default_config() -> BallBalanceConfig:
-    """The ball_balance task's defaults (a new object each call)."""
-    return BallBalanceConfig()
-
-
 def sweep(time_s: jax.Array, params: BallBalanceParams) -> tuple[jax.Array, jax.Array]:
     """Joint 1's prescribed angle [rad] and rate [rad/s] at ``time_s``: a raised cosine."""
     omega = 2 * jnp.pi / params.sweep_period_s
@@ -344,4 +339,4 @@ class BallBalanceEnv(MjxEnv):
                              info=info)
 
 
-registry.register("ball_balance", BallBalanceEnv, default_config)
+registry.register("ball_balance", BallBalanceEnv, BallBalanceConfig)

@@ -108,11 +108,6 @@ class HarvestParams:
     harvest_radius_m: jax.Array
 
 
-def default_config() -> HarvestConfig:
-    """The harvest task's defaults (a new object each call)."""
-    return HarvestConfig()
-
-
 class HarvestEnv(MjxEnv):
     """FR3 fruit harvesting with OSC in the loop; see the module docstring."""
 
@@ -243,4 +238,4 @@ class HarvestEnv(MjxEnv):
                              metrics=metrics, info=info)
 
 
-registry.register("harvest", HarvestEnv, default_config)
+registry.register("harvest", HarvestEnv, HarvestConfig)

@@ -40,10 +40,6 @@ class PointReachParams:
     max_speed: jax.Array
 
 
-def default_config() -> PointReachConfig:
-    return PointReachConfig()
-
-
 class PointReachEnv(Env):
     """See the module docstring."""
 
@@ -85,4 +81,4 @@ class PointReachEnv(Env):
                              info={**state.info, "steps": steps, "truncated": truncated})
 
 
-registry.register("point_reach", PointReachEnv, default_config)
+registry.register("point_reach", PointReachEnv, PointReachConfig)

@@ -11,7 +11,8 @@ _TASK_MODULES = ("mjx_harvest.envs.harvest", "mjx_harvest.envs.point_reach", "mj
 
 
 def register(name: str, env_class: Callable[..., Env], default_config: Callable[[], Any]):
-    """Registers ``env_class(config)`` under ``name`` with a factory of its default config."""
+    """Registers ``env_class(config)`` under ``name`` with a factory of its default config
+    (the config class itself, whose field defaults are the task's)."""
     _REGISTRY[name] = (env_class, default_config)
 
 
