@@ -42,7 +42,11 @@ def stop_after(chunks: int):
 def latest_state(run_dir: RunDir, spec: RunSpec):
     compiled = trainer.compile_run(spec)
     like = jax.eval_shape(compiled.init, trainer.seed_keys(spec))
-    return checkpoints.restore_latest(checkpoints.manager(run_dir.checkpoints), like)
+    mgr = checkpoints.manager(run_dir.checkpoints)
+    try:
+        return checkpoints.restore_latest(mgr, like)
+    finally:
+        mgr.close()
 
 
 def without_wall_clock(rows: list[dict]) -> list[dict]:
