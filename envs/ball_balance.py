@@ -70,7 +70,7 @@ from flax import struct
 from mujoco import mjx
 
 from mjx_harvest import control, registry
-from mjx_harvest.config import TaskConfig, require
+from mjx_harvest.config import TaskConfig, require, traced_defaults
 from mjx_harvest.env import State
 from mjx_harvest.mjx_env import MjxEnv
 from mjx_harvest.envs import ball_balance_scene as scene
@@ -187,9 +187,7 @@ class BallBalanceEnv(MjxEnv):
         return data.xpos[self.plate_body].copy(), data.xmat[self.plate_body].reshape(3, 3).copy()
 
     def default_params(self) -> BallBalanceParams:
-        c = self.config
-        names = [f.name for f in dataclasses.fields(BallBalanceParams)]
-        return BallBalanceParams(**{n: jnp.asarray(getattr(c, n), jnp.float32) for n in names})
+        return traced_defaults(BallBalanceParams, self.config)
 
     @property
     def observation_size(self) -> int:

@@ -39,7 +39,7 @@ from mujoco import mjx
 
 from mjx_harvest.envs import harvest_scene as scene
 from mjx_harvest import control, registry
-from mjx_harvest.config import TaskConfig, require
+from mjx_harvest.config import TaskConfig, require, traced_defaults
 from mjx_harvest.env import State
 from mjx_harvest.mjx_env import MjxEnv
 
@@ -118,9 +118,7 @@ class HarvestEnv(MjxEnv):
         self.home_qpos = np.asarray(HOME_QPOS)
 
     def default_params(self) -> HarvestParams:
-        c = self.config
-        names = [f.name for f in dataclasses.fields(HarvestParams)]
-        return HarvestParams(**{n: jnp.asarray(getattr(c, n), jnp.float32) for n in names})
+        return traced_defaults(HarvestParams, self.config)
 
     @property
     def observation_size(self) -> int:

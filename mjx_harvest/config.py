@@ -9,6 +9,15 @@ the field and what it accepts.
 import dataclasses
 from typing import Any, Self
 
+import jax.numpy as jnp
+
+
+def traced_defaults(params_class: type, config: Any) -> Any:
+    """A ``params_class`` (a dataclass of traced parameters) whose every field is ``config``'s
+    field of the same name as a float32 array."""
+    names = [f.name for f in dataclasses.fields(params_class)]
+    return params_class(**{n: jnp.asarray(getattr(config, n), jnp.float32) for n in names})
+
 
 class ConfigError(ValueError):
     """A config field got a value it does not accept."""
