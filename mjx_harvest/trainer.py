@@ -103,9 +103,10 @@ def train_run(run_dir: RunDir, spec: RunSpec | None = None, resume: bool = False
     """Trains (or, with ``resume``, continues) the run in ``run_dir``; returns the summary.
 
     ``spec`` is required for a new run and read from ``run_dir`` on resume. Every
-    ``eval_every`` chunks (0: never before the end) the chunk's row gets the deterministic
-    policy's evaluation (``evaluate_seeds``); the time it takes counts in the wall clock. ``on_chunk(done,
-    total, rows)`` is called after every chunk with its JSON rows (for progress display).
+    ``eval_every`` chunks (0: never) and after the last one, the chunk's row gets the
+    deterministic policy's evaluation (``evaluate_seeds``; its time counts in the wall
+    clock), and the last one picks the exported seed. ``on_chunk(done, total, rows)`` is
+    called after every chunk with its JSON rows (for progress display).
     The summary (also ``RUN_DIR/summary.json``): per-seed ``eval_return``, the ``best_seed``
     whose policy was exported, ``wall_clock_s`` (compilation included, summed over resumes)
     and ``env_steps`` (per seed).
@@ -117,21 +118,22 @@ def train_run(run_dir: RunDir, spec: RunSpec | None = None, resume: bool = False
     compiled = compile_run(spec)
     mgr = checkpoints.manager(run_dir.checkpoints)
     try:
-        state, wall_before = _run_chunks(run_dir, spec, compiled, mgr, resume, checkpoint_every, eval_every,
-                                         on_chunk, start)
+        state, wall_before, final_eval = _run_chunks(run_dir, spec, compiled, mgr, resume, checkpoint_every,
+                                                     eval_every, on_chunk, start)
     finally:
         mgr.close()
-    return finish(run_dir, spec, compiled, state, wall_before + time.perf_counter() - start)
+    return finish(run_dir, spec, compiled, state, wall_before + time.perf_counter() - start, final_eval)
 
 
 def _run_chunks(run_dir: RunDir, spec: RunSpec, compiled: Compiled, mgr, resume: bool, checkpoint_every: int,
-                eval_every: int, on_chunk, start: float) -> tuple[Any, float]:
+                eval_every: int, on_chunk, start: float) -> tuple[Any, float, dict | None]:
     """The chunks still to run, with metrics, NaN checks, evaluations and checkpoints;
-    returns the final state and the wall clock of earlier (resumed) sessions."""
+    returns the final state, the wall clock of earlier (resumed) sessions and the last
+    chunk's evaluation (None if no chunk was left to run)."""
     done, state, wall_before = _start(run_dir, spec, compiled, mgr, resume)
     log = MetricsLog(run_dir.metrics, run_dir.tensorboard, spec.seeds, keep_chunks=done)
     wall = lambda: wall_before + time.perf_counter() - start  # noqa: E731
-    last_saved = done
+    last_saved, row = done, None
     try:
         for chunk in range(done, len(compiled.lengths)):
             last = chunk == len(compiled.lengths) - 1
@@ -140,7 +142,7 @@ def _run_chunks(run_dir: RunDir, spec: RunSpec, compiled: Compiled, mgr, resume:
             row = jax.device_get(row)
             check_finite(row, chunk, last_saved, run_dir)
             state = new_state
-            if eval_every and ((chunk + 1) % eval_every == 0 or last):
+            if last or (eval_every and (chunk + 1) % eval_every == 0):
                 row.update(evaluate_seeds(spec, compiled, state))
             rows = log.write(chunk, wall(), row)
             if (chunk + 1) % checkpoint_every == 0 or last:
@@ -150,12 +152,14 @@ def _run_chunks(run_dir: RunDir, spec: RunSpec, compiled: Compiled, mgr, resume:
                 on_chunk(chunk + 1, len(compiled.lengths), rows)
     finally:
         log.close()
-    return state, wall_before
+    return state, wall_before, row
 
 
-def finish(run_dir: RunDir, spec: RunSpec, compiled: Compiled, state: Any, wall_clock_s: float) -> dict:
-    """Evaluates every seed, exports the best one's policy, plots, writes ``summary.json``."""
-    returns = evaluate_seeds(spec, compiled, state)["eval_score"]
+def finish(run_dir: RunDir, spec: RunSpec, compiled: Compiled, state: Any, wall_clock_s: float,
+           final_eval: dict | None = None) -> dict:
+    """Exports the best seed's policy by ``final_eval`` (the final state's ``evaluate_seeds``,
+    computed if not given), plots, writes ``summary.json``."""
+    returns = (final_eval or evaluate_seeds(spec, compiled, state))["eval_score"]
     best = int(np.nanargmax(returns)) if not np.all(np.isnan(returns)) else 0
     export_seed(run_dir, spec, compiled.env, jax.tree.map(lambda x: x[best], state), best)
     plot_curves(run_dir, spec)
