@@ -236,6 +236,24 @@ def test_collect_marks_terminations_not_truncations(task):
         np.testing.assert_allclose(data.next_obs[3:6, :2], moved, atol=1e-6)
         np.testing.assert_allclose(data.next_obs[:3], data.obs[3:6], atol=1e-6)
 
+@pytest.mark.parametrize("uniform_warmup", [True, False])
+def test_warmup_actions_are_uniform_or_the_initial_policys(uniform_warmup):
+    env = mjx_harvest.make("point_reach")
+    config = SACConfig().validated(num_envs=64, buffer_size=64, total_env_steps=640, hidden=(8, 8),
+                                   learning_starts=100, normalize_obs=False, uniform_warmup=uniform_warmup)
+    setup = make_setup(config, env)
+    ts = init(config, env, jax.random.PRNGKey(0))
+    _, act_key, _ = jax.random.split(ts.key, 3)
+    policy_action, _ = setup.networks.sample(ts.actor_params, ts.env_state.obs, act_key)
+    ts, _ = jax.jit(lambda s: collect(setup, s))(ts)
+    action = np.asarray(ts.buffer.data.action[:64])
+    if uniform_warmup:  # U(-1, 1): a standard deviation of 1/sqrt(3), not the policy's 0.22
+        assert not np.allclose(action, policy_action)
+        assert 0.45 < action.std() < 0.7 and np.abs(action).max() <= 1.0
+    else:
+        np.testing.assert_allclose(action, policy_action, atol=1e-6)
+
+
 # ---------------------------------------------------------------------------------------
 # Learning on point_reach: random policy about -50 per episode, a good one about -4.
 

@@ -3,7 +3,8 @@
 One *train step* steps all ``num_envs`` envs once (adding ``num_envs`` transitions to the
 replay buffer) and then makes ``updates_per_step`` gradient updates (critic, actor,
 temperature, Polyak), once at least ``learning_starts`` env steps are in the buffer; before
-that, actions are uniform in [-1, 1]. A *chunk* is ``chunk_train_steps`` train steps in a
+that, actions are uniform in [-1, 1] (``uniform_warmup``; else the initial policy's own samples,
+as brax's prefill does). A *chunk* is ``chunk_train_steps`` train steps in a
 ``lax.scan``. Both ways of running share that code (DESIGN.md §2 rule 5):
 
 >>> train = make_train(config, env, on_progress=print)      # the whole run, one program
@@ -54,7 +55,8 @@ class SACConfig(TaskConfig):
     tau: float = 0.005  # Polyak rate of the target critics
     init_alpha: float = 1.0  # initial temperature
     updates_per_step: int = 8  # gradient updates per train step (per step of all N envs)
-    learning_starts: int = 10_000  # env steps of uniform-random actions before updating
+    learning_starts: int = 10_000  # env steps collected before the first update
+    uniform_warmup: bool = True  # before learning_starts: uniform actions in [-1, 1]; False: the policy samples
     hidden: tuple[int, ...] = (256, 256)  # actor and critic hidden layer sizes
     normalize_obs: bool = True  # running mean / std of observations
     reward_scale: float = 1.0  # rewards are multiplied by this in the critic target
@@ -186,7 +188,8 @@ def collect(setup: SACSetup, ts: TrainState) -> tuple[TrainState, Metrics]:
     policy_action, _ = setup.networks.sample(ts.actor_params, _observe(config, ts.obs_stats, obs),
                                              act_key)
     random_action = jax.random.uniform(random_key, policy_action.shape, minval=-1.0, maxval=1.0)
-    action = jnp.where(ts.env_steps < config.learning_starts, random_action, policy_action)
+    warming_up = config.uniform_warmup & (ts.env_steps < config.learning_starts)
+    action = jnp.where(warming_up, random_action, policy_action)
     env_state = setup.env.step(ts.env_state, action)
     episode_return = ts.episode_return + env_state.reward
     metrics = {"returns_sum": jnp.sum(episode_return * env_state.done),
