@@ -13,7 +13,8 @@ import mjx_harvest
 from mjx_harvest.agents.running_stats import init_stats, update_stats
 from mjx_harvest.agents.sac import losses, replay
 from mjx_harvest.agents.sac.networks import (
-    SACNetworks, make_inference_fn, make_sac_networks, sample_tanh_gaussian, tanh_gaussian_log_prob)
+    SACNetworks, TanhGaussianActor, make_inference_fn, make_sac_networks, sample_tanh_gaussian,
+    tanh_gaussian_log_prob)
 from mjx_harvest.agents.sac.train import (
     SACConfig, collect, evaluate_policy, init, make_chunked, make_setup, make_train)
 from mjx_harvest.env import Env, State
@@ -148,6 +149,18 @@ def test_networks_shapes_and_inference_folds_in_normalisation():
     assert not np.allclose(deterministic, nets.mode(actor_params, obs), atol=1e-4)
     stochastic = policy((stats, actor_params), obs, key, False)
     assert stochastic.shape == (5, 2) and not np.allclose(stochastic, deterministic)
+
+@pytest.mark.parametrize("init_log_std", [-1.5, -3.0, 1.0])
+def test_untrained_actor_starts_at_init_log_std(init_log_std):
+    # The actor's last layer is scaled by 0.01, so its raw outputs are small and the log std
+    # is spread around the requested value.
+    nets = make_sac_networks(4, 2, hidden=(8, 8), init_log_std=init_log_std)
+    actor = TanhGaussianActor((8, 8), 2, init_log_std=init_log_std)
+    actor_params, _ = nets.init(jax.random.PRNGKey(0))
+    obs = jax.random.normal(jax.random.PRNGKey(1), (256, 4))
+    _, log_std = actor.apply(actor_params, obs)
+    assert abs(float(jnp.mean(log_std)) - init_log_std) < 0.1 and float(jnp.std(log_std)) < 0.3
+
 
 # ---------------------------------------------------------------------------------------
 # Replay buffer against a Python list model of the newest ``capacity`` items.

@@ -13,6 +13,7 @@ running observation statistics in for acting.
 """
 
 import dataclasses
+import math
 from typing import Any, Callable, Sequence
 
 import flax.linen as nn
@@ -25,6 +26,7 @@ from mjx_harvest.agents.running_stats import RunningStats, normalize
 # Bounds of the actor's log standard deviation (a smooth squash keeps gradients everywhere).
 LOG_STD_MIN = -5.0
 LOG_STD_MAX = 2.0
+INIT_LOG_STD = 0.5 * (LOG_STD_MIN + LOG_STD_MAX)  # -1.5: a standard deviation of 0.22
 
 Params = Any
 
@@ -35,12 +37,15 @@ class TanhGaussianActor(nn.Module):
     hidden: Sequence[int]
     action_size: int
     activation: str = "relu"
+    init_log_std: float = INIT_LOG_STD  # the log std of the untrained actor, in (LOG_STD_MIN, LOG_STD_MAX)
 
     @nn.compact
     def __call__(self, obs: jax.Array) -> tuple[jax.Array, jax.Array]:
         out = MLP(self.hidden, 2 * self.action_size, self.activation, final_scale=0.01)(obs)
         mean, raw_log_std = jnp.split(out, 2, axis=-1)
-        log_std = LOG_STD_MIN + 0.5 * (LOG_STD_MAX - LOG_STD_MIN) * (jnp.tanh(raw_log_std) + 1.0)
+        half_range = 0.5 * (LOG_STD_MAX - LOG_STD_MIN)
+        offset = math.atanh((self.init_log_std - LOG_STD_MIN) / half_range - 1.0)  # raw output ~0 at init
+        log_std = LOG_STD_MIN + half_range * (jnp.tanh(raw_log_std + offset) + 1.0)
         return mean, log_std
 
 
@@ -91,10 +96,12 @@ def sample_tanh_gaussian(
 
 
 def make_sac_networks(
-    obs_size: int, action_size: int, hidden: Sequence[int] = (256, 256), activation: str = "relu"
+    obs_size: int, action_size: int, hidden: Sequence[int] = (256, 256), activation: str = "relu",
+    init_log_std: float = INIT_LOG_STD,
 ) -> SACNetworks:
-    """The actor and twin critics, each an MLP of ``hidden`` sizes."""
-    actor = TanhGaussianActor(tuple(hidden), action_size, activation)
+    """The actor and twin critics, each an MLP of ``hidden`` sizes; the untrained actor's
+    Gaussian has a log standard deviation of about ``init_log_std``."""
+    actor = TanhGaussianActor(tuple(hidden), action_size, activation, init_log_std)
     critic = TwinQ(tuple(hidden), activation)
 
     def init(key: jax.Array) -> tuple[Params, Params]:

@@ -31,7 +31,8 @@ from mjx_harvest.agents import chunks
 from mjx_harvest.agents.running_stats import RunningStats, init_stats, normalize, update_stats
 from mjx_harvest.agents.sac import replay
 from mjx_harvest.agents.sac.losses import Transition, actor_loss, alpha_loss, critic_loss, soft_update
-from mjx_harvest.agents.sac.networks import Params, SACNetworks, make_inference_fn, make_sac_networks
+from mjx_harvest.agents.sac.networks import (
+    INIT_LOG_STD, LOG_STD_MAX, LOG_STD_MIN, Params, SACNetworks, make_inference_fn, make_sac_networks)
 from mjx_harvest.config import TaskConfig, require
 from mjx_harvest.env import Env, State
 from mjx_harvest.wrappers import training_env
@@ -58,6 +59,7 @@ class SACConfig(TaskConfig):
     learning_starts: int = 10_000  # env steps collected before the first update
     uniform_warmup: bool = True  # before learning_starts: uniform actions in [-1, 1]; False: the policy samples
     hidden: tuple[int, ...] = (256, 256)  # actor and critic hidden layer sizes
+    init_log_std: float = INIT_LOG_STD  # the untrained actor's log std (-1.5: 0.22 in pre-tanh units)
     normalize_obs: bool = True  # running mean / std of observations
     reward_scale: float = 1.0  # rewards are multiplied by this in the critic target
     eval_episodes: int = 16  # deterministic-policy episodes evaluated at the end of make_train
@@ -81,6 +83,8 @@ class SACConfig(TaskConfig):
         require(self.total_env_steps >= self.num_envs, "total_env_steps",
                 f">= num_envs ({self.num_envs})", self.total_env_steps)
         require(self.learning_starts >= 0, "learning_starts", ">= 0", self.learning_starts)
+        require(LOG_STD_MIN < self.init_log_std < LOG_STD_MAX, "init_log_std",
+                f"in ({LOG_STD_MIN}, {LOG_STD_MAX})", self.init_log_std)
         require(len(self.hidden) >= 1 and all(isinstance(h, int) and h >= 1 for h in self.hidden),
                 "hidden", "a non-empty sequence of ints >= 1", self.hidden)
 
@@ -125,7 +129,8 @@ class SACSetup:
 def make_setup(config: SACConfig, env: Env) -> SACSetup:
     """Checks ``config`` and builds the training env, networks and optimizers for bare ``env``."""
     config.check()
-    networks = make_sac_networks(env.observation_size, env.action_size, config.hidden)
+    networks = make_sac_networks(env.observation_size, env.action_size, config.hidden,
+                                 init_log_std=config.init_log_std)
     clipped_adam = optax.chain(optax.clip_by_global_norm(config.grad_clip_norm),
                                optax.adam(config.learning_rate))
     return SACSetup(config=config, env=training_env(env, config.num_envs), networks=networks,
@@ -279,7 +284,9 @@ def _counters(ts: TrainState) -> Metrics:
 def deterministic_policy(config: SACConfig, env: Env, ts: TrainState) -> Callable[[jax.Array], jax.Array]:
     """``act(obs [..., obs]) -> action [..., act]``: ``tanh(mean)`` of ``ts``'s actor, with the
     observation statistics folded in."""
-    inference = make_inference_fn(make_sac_networks(env.observation_size, env.action_size, config.hidden))
+    networks = make_sac_networks(env.observation_size, env.action_size, config.hidden,
+                                 init_log_std=config.init_log_std)
+    inference = make_inference_fn(networks)
     obs_stats = ts.obs_stats if config.normalize_obs else None
     return lambda obs: inference((obs_stats, ts.actor_params), obs, jax.random.PRNGKey(0), True)
 
