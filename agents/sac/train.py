@@ -126,11 +126,16 @@ class SACSetup:
     target_entropy: float
 
 
+def _networks(config: SACConfig, env: Env) -> SACNetworks:
+    """The actor and critics ``config`` describes, for ``env``'s observation and action sizes."""
+    return make_sac_networks(env.observation_size, env.action_size, config.hidden,
+                             init_log_std=config.init_log_std)
+
+
 def make_setup(config: SACConfig, env: Env) -> SACSetup:
     """Checks ``config`` and builds the training env, networks and optimizers for bare ``env``."""
     config.check()
-    networks = make_sac_networks(env.observation_size, env.action_size, config.hidden,
-                                 init_log_std=config.init_log_std)
+    networks = _networks(config, env)
     clipped_adam = optax.chain(optax.clip_by_global_norm(config.grad_clip_norm),
                                optax.adam(config.learning_rate))
     return SACSetup(config=config, env=training_env(env, config.num_envs), networks=networks,
@@ -192,9 +197,10 @@ def collect(setup: SACSetup, ts: TrainState) -> tuple[TrainState, Metrics]:
     obs = ts.env_state.obs
     policy_action, _ = setup.networks.sample(ts.actor_params, _observe(config, ts.obs_stats, obs),
                                              act_key)
-    random_action = jax.random.uniform(random_key, policy_action.shape, minval=-1.0, maxval=1.0)
-    warming_up = config.uniform_warmup & (ts.env_steps < config.learning_starts)
-    action = jnp.where(warming_up, random_action, policy_action)
+    action = policy_action
+    if config.uniform_warmup:
+        random_action = jax.random.uniform(random_key, policy_action.shape, minval=-1.0, maxval=1.0)
+        action = jnp.where(ts.env_steps < config.learning_starts, random_action, policy_action)
     env_state = setup.env.step(ts.env_state, action)
     episode_return = ts.episode_return + env_state.reward
     metrics = {"returns_sum": jnp.sum(episode_return * env_state.done),
@@ -284,9 +290,7 @@ def _counters(ts: TrainState) -> Metrics:
 def deterministic_policy(config: SACConfig, env: Env, ts: TrainState) -> Callable[[jax.Array], jax.Array]:
     """``act(obs [..., obs]) -> action [..., act]``: ``tanh(mean)`` of ``ts``'s actor, with the
     observation statistics folded in."""
-    networks = make_sac_networks(env.observation_size, env.action_size, config.hidden,
-                                 init_log_std=config.init_log_std)
-    inference = make_inference_fn(networks)
+    inference = make_inference_fn(_networks(config, env))
     obs_stats = ts.obs_stats if config.normalize_obs else None
     return lambda obs: inference((obs_stats, ts.actor_params), obs, jax.random.PRNGKey(0), True)
 
