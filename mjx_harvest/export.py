@@ -27,7 +27,8 @@ def export_policy(act: Callable[[jax.Array], jax.Array], obs_size: int, path: Pa
         jax.ShapeDtypeStruct((batch, obs_size), jnp.float32))
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_bytes(exported.serialize())
-    info = {**info, "obs_size": obs_size, "action_size": int(exported.out_avals[0].shape[-1])}
+    info = {**info, "obs_size": obs_size, "action_size": int(exported.out_avals[0].shape[-1]),
+            "jax_version": jax.__version__}
     path.with_suffix(".json").write_text(json.dumps(info, indent=2) + "\n")
 
 
@@ -39,7 +40,9 @@ def policy_info(path: Path) -> dict:
 def load_policy(path: str | Path) -> Callable[[jax.Array], jax.Array]:
     """The policy exported at ``path`` as a function obs [b, obs] -> actions [b, act].
 
-    Raises FileNotFoundError naming the path, or ValueError if the file is not an artifact.
+    Raises FileNotFoundError naming the path, or ValueError if the file is not an artifact
+    or was written by a jax too new for this one to read (its StableHLO is parsed here, not
+    at the first call).
     """
     path = Path(path)
     if not path.is_file():
@@ -48,4 +51,19 @@ def load_policy(path: str | Path) -> Callable[[jax.Array], jax.Array]:
         exported = export.deserialize(bytearray(path.read_bytes()))
     except Exception as error:  # flatbuffers raises assorted errors on bytes it cannot parse
         raise ValueError(f"{path} is not a jax.export policy artifact ({type(error).__name__}: {error})") from error
+    try:
+        exported.mlir_module()
+    except jax.errors.JaxRuntimeError as error:
+        raise ValueError(_unreadable(path, error)) from error
     return exported.call
+
+
+def _unreadable(path: Path, error: Exception) -> str:
+    """Why this jax cannot read the StableHLO of the artifact at ``path``, and the fixes."""
+    info = path.with_suffix(".json")
+    written = json.loads(info.read_text()).get("jax_version") if info.is_file() else None
+    return (f"this jax ({jax.__version__}) cannot read the program in {path}, written by jax "
+            f"{written or '(version not recorded)'}: a jax.export artifact loads in the jax that wrote it "
+            "or a newer one (StableHLO promises older readers only a few weeks). Re-export it with "
+            "this jax from its run's checkpoint (`mjx-harvest export RUN_DIR`) or run it under a jax "
+            f"at least as new as the writer's. ({error})")
