@@ -201,15 +201,17 @@ def export(run_dir: Annotated[Path, tyro.conf.Positional], seed: int | None = No
     console.print(f"exported seed {chosen} to {run.policy} (load it with mjx_harvest.load_policy)")
 
 
-def plot(run_dir: Annotated[Path, tyro.conf.Positional]) -> None:
-    """Plots a run's learning curves from its metrics.jsonl into RUN_DIR/curves.png.
+def plot(run_dir: Annotated[Path, tyro.conf.Positional], metrics: tuple[str, ...] = (), out: Path | None = None) -> None:
+    """Plots a run's learning curves from its metrics.jsonl.
 
     Args:
       run_dir: the run directory.
+      metrics: the metrics to plot, one panel each in this order (default: all of them).
+      out: the PNG to write (default RUN_DIR/curves.png).
     """
     run = RunDir(run_dir)
-    plot_curves(run, run.read_spec())
-    console.print(f"wrote {run.curves}")
+    plot_curves(run, run.read_spec(), metrics, out)
+    console.print(f"wrote {out or run.curves}")
 
 
 def main() -> None:

@@ -13,9 +13,14 @@ from mjx_harvest.metrics_log import read_rows  # noqa: E402
 _NOT_PLOTTED = {"chunk", "seed", "env_steps", "wall_clock_s"}
 
 
-def plot_curves(rows: list[dict], path: Path, title: str = "") -> None:
-    """One panel per metric against env steps, one line per seed; ``episode_return`` first."""
-    names = sorted({k for r in rows for k in r} - _NOT_PLOTTED, key=lambda n: (n != "episode_return", n))
+def plot_curves(rows: list[dict], path: Path, title: str = "", metrics: tuple[str, ...] = ()) -> None:
+    """One panel per metric against env steps, one line per seed: ``metrics`` in their order,
+    or every metric with ``episode_return`` first. Raises ValueError on a metric the rows lack."""
+    logged = {k for r in rows for k in r} - _NOT_PLOTTED
+    unknown = [m for m in metrics if m not in logged]
+    if unknown:
+        raise ValueError(f"no metric {', '.join(unknown)} in this run; choose from {', '.join(sorted(logged))}")
+    names = list(metrics) or sorted(logged, key=lambda n: (n != "episode_return", n))
     cols = min(3, len(names))
     rows_n = math.ceil(len(names) / cols)
     fig, axes = plt.subplots(rows_n, cols, figsize=(4.2 * cols, 3.0 * rows_n), squeeze=False)
@@ -38,8 +43,8 @@ def plot_curves(rows: list[dict], path: Path, title: str = "") -> None:
     plt.close(fig)
 
 
-def plot_run(metrics_jsonl: Path, path: Path, title: str = "") -> None:
+def plot_run(metrics_jsonl: Path, path: Path, title: str = "", metrics: tuple[str, ...] = ()) -> None:
     """``plot_curves`` of the rows in ``metrics_jsonl`` (nothing if it has none)."""
     rows = read_rows(metrics_jsonl)
     if rows:
-        plot_curves(rows, path, title)
+        plot_curves(rows, path, title, metrics)

@@ -16,6 +16,7 @@ import json
 import math
 import time
 import warnings
+from pathlib import Path
 from typing import Any, Callable
 
 import jax
@@ -170,15 +171,16 @@ def finish(run_dir: RunDir, spec: RunSpec, compiled: Compiled, state: Any, wall_
     return summary
 
 
-def plot_curves(run_dir: RunDir, spec: RunSpec) -> None:
-    """Writes ``curves.png``; where matplotlib is missing (a bare GPU image), says how to
-    plot later instead (``mjx-harvest plot RUN_DIR`` where it is installed)."""
+def plot_curves(run_dir: RunDir, spec: RunSpec, metrics: tuple[str, ...] = (), path: Path | None = None) -> None:
+    """Writes ``path`` (default ``curves.png``) with ``metrics`` (default all); where
+    matplotlib is missing (a bare GPU image), says how to plot later instead (``mjx-harvest
+    plot RUN_DIR`` where it is installed)."""
     try:
         from mjx_harvest.curves import plot_run
     except ImportError as error:
         warnings.warn(f"no {run_dir.curves} ({error}); plot it later with `mjx-harvest plot {run_dir.root}`")
         return
-    plot_run(run_dir.metrics, run_dir.curves, f"{spec.task} / {spec.algo}")
+    plot_run(run_dir.metrics, path or run_dir.curves, f"{spec.task} / {spec.algo}", metrics)
 
 
 def export_seed(run_dir: RunDir, spec: RunSpec, env: Env, seed_state: Any, seed: int) -> None:
