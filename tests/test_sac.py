@@ -344,12 +344,18 @@ def test_chunk_traces_once(point_reach):
     ("batch_size", 0), ("buffer_size", 8), ("num_envs", 0), ("updates_per_step", 0),
     ("learning_starts", -1), ("init_alpha", -0.1), ("grad_clip_norm", 0.0),
     ("total_env_steps", 4), ("eval_episodes", 0), ("chunk_train_steps", 0), ("reward_scale", 0.0),
-    ("hidden", (64, 0)), ("batch_size", 1.5), ("normalize_obs", 1),
+    ("hidden", (64, 0)), ("batch_size", 1.5), ("normalize_obs", 1), ("target_entropy_per_dim", 0.7),
 ])
 def test_bad_config_raises_naming_the_field(field, value):
     base = SACConfig().validated(num_envs=16, buffer_size=1000)
     with pytest.raises(ValueError, match=repr(field)):
         base.validated(**{field: value})
+
+
+@pytest.mark.parametrize("per_dim", [-1.0, -2.5])
+def test_the_temperature_targets_the_entropy_per_action_dimension(per_dim, point_reach):
+    setup = make_setup(SACConfig(target_entropy_per_dim=per_dim), point_reach)
+    assert setup.target_entropy == pytest.approx(per_dim * point_reach.action_size)
 
 
 def test_edge_values_are_accepted_and_constructed_configs_are_checked(point_reach):

@@ -55,6 +55,7 @@ class SACConfig(TaskConfig):
     gamma: float = 0.99
     tau: float = 0.005  # Polyak rate of the target critics
     init_alpha: float = 1.0  # initial temperature
+    target_entropy_per_dim: float = -1.0  # the temperature's target entropy [nats] per action dimension
     updates_per_step: int = 8  # gradient updates per train step (per step of all N envs)
     learning_starts: int = 10_000  # env steps collected before the first update
     uniform_warmup: bool = True  # before learning_starts: uniform actions in [-1, 1]; False: the policy samples
@@ -83,6 +84,8 @@ class SACConfig(TaskConfig):
         require(self.total_env_steps >= self.num_envs, "total_env_steps",
                 f">= num_envs ({self.num_envs})", self.total_env_steps)
         require(self.learning_starts >= 0, "learning_starts", ">= 0", self.learning_starts)
+        require(self.target_entropy_per_dim < math.log(2.0), "target_entropy_per_dim",
+                "below log 2 (0.693), a uniform action's entropy", self.target_entropy_per_dim)
         require(LOG_STD_MIN < self.init_log_std < LOG_STD_MAX, "init_log_std",
                 f"in ({LOG_STD_MIN}, {LOG_STD_MAX})", self.init_log_std)
         require(len(self.hidden) >= 1 and all(isinstance(h, int) and h >= 1 for h in self.hidden),
@@ -141,7 +144,7 @@ def make_setup(config: SACConfig, env: Env) -> SACSetup:
     return SACSetup(config=config, env=training_env(env, config.num_envs), networks=networks,
                     actor_optimizer=clipped_adam, critic_optimizer=clipped_adam,
                     alpha_optimizer=optax.adam(config.learning_rate),
-                    target_entropy=-float(env.action_size))
+                    target_entropy=config.target_entropy_per_dim * env.action_size)
 
 
 def _observe(config: SACConfig, obs_stats: RunningStats, obs: jax.Array) -> jax.Array:
