@@ -16,7 +16,7 @@ from mjx_harvest.agents.sac.networks import (
     SACNetworks, TanhGaussianActor, make_inference_fn, make_sac_networks, sample_tanh_gaussian,
     tanh_gaussian_log_prob)
 from mjx_harvest.agents.sac.train import (
-    SACConfig, collect, evaluate_policy, init, make_chunked, make_setup, make_train)
+    SACConfig, collect, evaluate_policy, init, make_chunked, make_setup, make_train, update)
 from mjx_harvest.env import Env, State
 
 # ---------------------------------------------------------------------------------------
@@ -267,6 +267,28 @@ def test_warmup_actions_are_uniform_or_the_initial_policys(uniform_warmup):
         np.testing.assert_allclose(action, policy_action, atol=1e-6)
 
 
+def _first_update_steps(actor_lr_scale: float) -> tuple[float, float]:
+    """(largest actor, largest critic) parameter change of one update on a filled buffer."""
+    env = mjx_harvest.make("point_reach")
+    config = SACConfig().validated(num_envs=64, buffer_size=64, total_env_steps=640, hidden=(8, 8),
+                                   learning_starts=0, batch_size=32, actor_lr_scale=actor_lr_scale)
+    setup = make_setup(config, env)
+    ts, _ = collect(setup, init(config, env, jax.random.PRNGKey(0)))
+    after, _ = update(setup, ts)
+    largest = lambda new, old: max(float(jnp.max(jnp.abs(a - b))) for a, b in
+                                   zip(jax.tree.leaves(new), jax.tree.leaves(old)))
+    return largest(after.actor_params, ts.actor_params), largest(after.critic_params, ts.critic_params)
+
+
+def test_actor_lr_scale_scales_the_actors_steps_only():
+    """Adam's first step moves each parameter by about its rate, whatever the gradient's size."""
+    actor, critic = _first_update_steps(1.0)
+    slow_actor, slow_critic = _first_update_steps(0.1)
+    assert actor == pytest.approx(1e-4, rel=0.05)
+    assert slow_actor == pytest.approx(0.1 * actor, rel=0.01)  # float32 parameters round the step
+    assert slow_critic == pytest.approx(critic, rel=1e-6)
+
+
 # ---------------------------------------------------------------------------------------
 # Learning on point_reach: random policy about -50 per episode, a good one about -4.
 
@@ -340,7 +362,8 @@ def test_chunk_traces_once(point_reach):
 
 
 @pytest.mark.parametrize("field, value", [
-    ("learning_rate", 0.0), ("gamma", 0.0), ("gamma", 1.5), ("tau", 0.0), ("tau", 2.0),
+    ("learning_rate", 0.0), ("actor_lr_scale", 0.0), ("gamma", 0.0), ("gamma", 1.5), ("tau", 0.0),
+    ("tau", 2.0),
     ("batch_size", 0), ("buffer_size", 8), ("num_envs", 0), ("updates_per_step", 0),
     ("learning_starts", -1), ("init_alpha", -0.1), ("grad_clip_norm", 0.0),
     ("total_env_steps", 4), ("eval_episodes", 0), ("chunk_train_steps", 0), ("reward_scale", 0.0),

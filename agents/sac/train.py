@@ -51,6 +51,7 @@ class SACConfig(TaskConfig):
     buffer_size: int = 1_000_000  # replay capacity in transitions; always sized explicitly
     batch_size: int = 128
     learning_rate: float = 1e-4  # Adam, for actor, critics and temperature
+    actor_lr_scale: float = 1.0  # the actor's Adam rate is learning_rate times this
     grad_clip_norm: float = 1.0  # global-norm clip of actor and critic gradients
     gamma: float = 0.99
     tau: float = 0.005  # Polyak rate of the target critics
@@ -75,7 +76,7 @@ class SACConfig(TaskConfig):
         for name in ("num_envs", "batch_size", "updates_per_step", "eval_episodes",
                      "chunk_train_steps"):
             require(getattr(self, name) >= 1, name, ">= 1", getattr(self, name))
-        for name in ("learning_rate", "grad_clip_norm", "init_alpha", "reward_scale"):
+        for name in ("learning_rate", "actor_lr_scale", "grad_clip_norm", "init_alpha", "reward_scale"):
             require(getattr(self, name) > 0, name, "> 0", getattr(self, name))
         require(0 < self.gamma <= 1, "gamma", "in (0, 1]", self.gamma)
         require(0 < self.tau <= 1, "tau", "in (0, 1]", self.tau)
@@ -139,10 +140,13 @@ def make_setup(config: SACConfig, env: Env) -> SACSetup:
     """Checks ``config`` and builds the training env, networks and optimizers for bare ``env``."""
     config.check()
     networks = _networks(config, env)
-    clipped_adam = optax.chain(optax.clip_by_global_norm(config.grad_clip_norm),
-                               optax.adam(config.learning_rate))
+
+    def clipped_adam(learning_rate: float) -> optax.GradientTransformation:
+        return optax.chain(optax.clip_by_global_norm(config.grad_clip_norm), optax.adam(learning_rate))
+
     return SACSetup(config=config, env=training_env(env, config.num_envs), networks=networks,
-                    actor_optimizer=clipped_adam, critic_optimizer=clipped_adam,
+                    actor_optimizer=clipped_adam(config.learning_rate * config.actor_lr_scale),
+                    critic_optimizer=clipped_adam(config.learning_rate),
                     alpha_optimizer=optax.adam(config.learning_rate),
                     target_entropy=config.target_entropy_per_dim * env.action_size)
 
