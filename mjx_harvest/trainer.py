@@ -175,12 +175,13 @@ def plot_curves(run_dir: RunDir, spec: RunSpec, metrics: tuple[str, ...] = (), p
     """Writes ``path`` (default ``curves.png``) with ``metrics`` (default all); where
     matplotlib is missing (a bare GPU image), says how to plot later instead (``mjx-harvest
     plot RUN_DIR`` where it is installed)."""
+    path = path or run_dir.curves
     try:
         from mjx_harvest.curves import plot_run
     except ImportError as error:
-        warnings.warn(f"no {run_dir.curves} ({error}); plot it later with `mjx-harvest plot {run_dir.root}`")
+        warnings.warn(f"no {path} ({error}); plot it later with `mjx-harvest plot {run_dir.root}`")
         return
-    plot_run(run_dir.metrics, path or run_dir.curves, f"{spec.task} / {spec.algo}", metrics)
+    plot_run(run_dir.metrics, path, f"{spec.task} / {spec.algo}", metrics)
 
 
 def export_seed(run_dir: RunDir, spec: RunSpec, env: Env, seed_state: Any, seed: int) -> None:

@@ -150,6 +150,7 @@ def test_networks_shapes_and_inference_folds_in_normalisation():
     stochastic = policy((stats, actor_params), obs, key, False)
     assert stochastic.shape == (5, 2) and not np.allclose(stochastic, deterministic)
 
+
 @pytest.mark.parametrize("init_log_std", [-1.5, -3.0, 1.0])
 def test_untrained_actor_starts_at_init_log_std(init_log_std):
     # The actor's last layer is scaled by 0.01, so its raw outputs are small and the log std
@@ -248,6 +249,7 @@ def test_collect_marks_terminations_not_truncations(task):
         moved = data.obs[3:6, :2] + data.action[3:6] * 1.0 * 0.1
         np.testing.assert_allclose(data.next_obs[3:6, :2], moved, atol=1e-6)
         np.testing.assert_allclose(data.next_obs[:3], data.obs[3:6], atol=1e-6)
+
 
 @pytest.mark.parametrize("uniform_warmup", [True, False])
 def test_warmup_actions_are_uniform_or_the_initial_policys(uniform_warmup):
