@@ -15,11 +15,16 @@ PRESETS: dict[tuple[str, str], dict[str, dict]] = {
                     updates_per_step=32, learning_starts=20_480, learning_rate=3e-4, init_alpha=0.05,
                     chunk_train_steps=20, eval_episodes=256),
     },
+    # PPO's exploration starts at a standard deviation of 0.22 (log std -1.5) around the OSC
+    # baseline (action 0), as SAC's does, rather than 1 (5.5 cm of target spread, not 25): on
+    # the CPU (64 envs) its deterministic policy went from 59% to 78% success over 10 train
+    # steps. 25 train steps of 2048 envs fit the 10-minute budget on one GPU (issue 3).
     ("harvest", "ppo"): {
         "cpu": dict(num_envs=16, unroll_length=10, num_minibatches=4, total_env_steps=2560, chunk_train_steps=2,
-                    eval_episodes=16),
+                    init_log_std=-1.5, eval_episodes=16),
         "gpu": dict(num_envs=2048, unroll_length=10, num_minibatches=16, update_epochs=4,
-                    total_env_steps=2_048_000, chunk_train_steps=10, hidden=(256, 256), eval_episodes=256),
+                    total_env_steps=512_000, chunk_train_steps=5, hidden=(256, 256), init_log_std=-1.5,
+                    eval_episodes=256),
     },
     ("point_reach", "sac"): {
         "cpu": dict(num_envs=16, total_env_steps=24_000, buffer_size=20_000, learning_rate=1e-3, updates_per_step=2,
