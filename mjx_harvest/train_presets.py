@@ -17,8 +17,9 @@ PRESETS: dict[tuple[str, str], dict[str, dict]] = {
     },
     # PPO's exploration starts at a standard deviation of 0.22 (log std -1.5) around the OSC
     # baseline (action 0), as SAC's does, rather than 1 (5.5 cm of target spread, not 25): on
-    # the CPU (64 envs) its deterministic policy went from 59% to 78% success over 10 train
-    # steps. 25 train steps of 2048 envs fit the 10-minute budget on one GPU (issue 3).
+    # the CPU (64 envs, 40 train steps) its deterministic policy harvested 84% of 64 layouts
+    # where the OSC gets 44% (README). 25 train steps of 2048 envs are 256M physics steps:
+    # about 200 s at the rates of benchmarks/results/harvest_speed.json (not yet measured).
     ("harvest", "ppo"): {
         "cpu": dict(num_envs=16, unroll_length=10, num_minibatches=4, total_env_steps=2560, chunk_train_steps=2,
                     init_log_std=-1.5, eval_episodes=16),
