@@ -165,7 +165,8 @@ def _new_spec(task, algo, seeds, seed, num_envs, total_env_steps, config, overri
 
 
 def _train_with_progress(run_dir: RunDir, spec: RunSpec, resume: bool, checkpoint_every: int, eval_every: int) -> dict:
-    """``train_run`` with a progress bar of chunks showing the latest training return."""
+    """``train_run`` with a progress bar of chunks showing the latest training return (a line
+    per chunk where the output is not a terminal, as in a batch job's log)."""
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                TextColumn("{task.fields[status]}"))
     with Progress(*columns, console=console) as progress:
@@ -179,6 +180,8 @@ def _train_with_progress(run_dir: RunDir, spec: RunSpec, resume: bool, checkpoin
             if "eval_score" in rows[0]:
                 status += f"  eval {sum(r['eval_score'] for r in rows) / len(rows):.3f}"
             progress.update(bar, description="chunks", completed=done, total=total, status=status)
+            if not console.is_terminal:  # a log file gets no live bar: one line per chunk instead
+                console.print(f"chunk {done}/{total} at {progress.tasks[bar].elapsed:.0f} s: {status}")
 
         try:
             return train_run(run_dir, spec, resume=resume, checkpoint_every=checkpoint_every,

@@ -173,6 +173,7 @@ def test_cli_trains_exports_and_evaluates_on_harvest(tmp_path, capsys):
               eval_every=1)
     rows = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines()]
     assert [r["chunk"] for r in rows] == [0, 1] and 0 <= rows[-1]["eval_success"] <= 1
+    assert "chunk 2/2 at" in capsys.readouterr().out  # no terminal here: a line per chunk
     cli.export(out)
     cli.evaluate("harvest", policy=(f"osc_rl={out}",), episodes=4, override=fast, out=table)
     result = json.loads(table.read_text())
