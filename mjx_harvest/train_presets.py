@@ -8,12 +8,16 @@ on one H100. Any field can still be set with ``--config key=value``.
 import jax
 
 PRESETS: dict[tuple[str, str], dict[str, dict]] = {
+    # Harvest SAC pulls its actor toward the buffer's actions (bc_weight 4): without it every
+    # CPU trial's deterministic policy left the OSC baseline's actions within about a hundred
+    # updates and fell to 0% success; with it (64 envs, 12,800 env steps) it dipped to 12%
+    # and came back to 56% (README).
     ("harvest", "sac"): {
         "cpu": dict(num_envs=16, total_env_steps=1024, buffer_size=100_000, batch_size=128, updates_per_step=4,
-                    learning_starts=256, init_alpha=0.05, chunk_train_steps=16, eval_episodes=16),
+                    learning_starts=256, init_alpha=0.05, bc_weight=4.0, chunk_train_steps=16, eval_episodes=16),
         "gpu": dict(num_envs=1024, total_env_steps=409_600, buffer_size=1_000_000, batch_size=1024,
                     updates_per_step=32, learning_starts=20_480, learning_rate=3e-4, init_alpha=0.05,
-                    chunk_train_steps=20, eval_episodes=256),
+                    bc_weight=4.0, chunk_train_steps=20, eval_episodes=256),
     },
     # PPO's exploration starts at a standard deviation of 0.22 (log std -1.5) around the OSC
     # baseline (action 0), as SAC's does, rather than 1 (5.5 cm of target spread, not 25): on

@@ -85,10 +85,17 @@ def test_actor_loss_by_hand():
     nets = stub_networks()
     actor = {"action": jnp.zeros((2, 1)), "log_prob": jnp.array([0.5, -1.0])}
     critic = {"q": jnp.array([[1.0, 2.0], [3.0, 0.0]])}
-    loss, metrics = losses.actor_loss(actor, critic, nets, jnp.zeros((2, 1)), jax.random.PRNGKey(0), 0.2)
+    data_action = jnp.array([[0.5], [-1.0]])
+    loss, metrics = losses.actor_loss(actor, critic, nets, jnp.zeros((2, 1)), jax.random.PRNGKey(0), 0.2,
+                                      data_action)
     # alpha log pi - min Q: 0.2 * 0.5 - 1 = -0.9 and 0.2 * (-1) - 0 = -0.2; mean -0.55
     np.testing.assert_allclose(loss, -0.55, rtol=1e-6)
     np.testing.assert_allclose(metrics["entropy"], 0.25, rtol=1e-6)
+    # The cloning term: the mode 0 against the buffer's 0.5 and -1: (0.25 + 1) / 2 = 0.625;
+    # with weight 2 it adds 1.25.
+    loss, metrics = losses.actor_loss(actor, critic, nets, jnp.zeros((2, 1)), jax.random.PRNGKey(0), 0.2,
+                                      data_action, bc_weight=2.0)
+    np.testing.assert_allclose([loss, metrics["bc_loss"]], [-0.55 + 1.25, 0.625], rtol=1e-6)
 
 
 def test_alpha_loss_sign():

@@ -60,16 +60,22 @@ def critic_loss(
 
 def actor_loss(
     actor_params: Params, critic_params: Params, networks: SACNetworks, obs: jax.Array,
-    key: jax.Array, alpha: jax.Array,
+    key: jax.Array, alpha: jax.Array, data_action: jax.Array, bc_weight: float = 0.0,
 ) -> tuple[jax.Array, dict[str, jax.Array]]:
-    """``mean_B (alpha log pi(a|s) - min(Q1, Q2)(s, a))`` with ``a ~ pi(.|s)`` reparameterised.
+    """``mean_B (alpha log pi(a|s) - min(Q1, Q2)(s, a))`` with ``a ~ pi(.|s)`` reparameterised,
+    plus ``bc_weight`` times the behaviour-cloning term ``mean_B |mode(s) - a_data|^2``
+    (TD3+BC's, Fujimoto & Gu 2021), which holds the deterministic action near the actions the
+    buffer holds for those states.
 
-    obs [B, obs]. Metrics carry ``log_prob`` (the batch mean) for the temperature loss.
+    obs [B, obs], data_action [B, act]. Metrics carry ``log_prob`` (the batch mean) for the
+    temperature loss.
     """
     action, log_prob = networks.sample(actor_params, obs, key)
     min_q = jnp.min(networks.q(critic_params, obs, action), axis=-1)
-    loss = jnp.mean(alpha * log_prob - min_q)
-    return loss, {"actor_loss": loss, "log_prob": jnp.mean(log_prob), "entropy": -jnp.mean(log_prob)}
+    bc = jnp.mean(jnp.sum((networks.mode(actor_params, obs) - data_action) ** 2, axis=-1))
+    loss = jnp.mean(alpha * log_prob - min_q) + bc_weight * bc
+    return loss, {"actor_loss": loss, "bc_loss": bc, "log_prob": jnp.mean(log_prob),
+                  "entropy": -jnp.mean(log_prob)}
 
 
 def alpha_loss(

@@ -57,6 +57,7 @@ class SACConfig(TaskConfig):
     tau: float = 0.005  # Polyak rate of the target critics
     init_alpha: float = 1.0  # initial temperature
     target_entropy_per_dim: float = -1.0  # the temperature's target entropy [nats] per action dimension
+    bc_weight: float = 0.0  # weight of the actor's pull toward the buffer's actions (TD3+BC); 0: plain SAC
     updates_per_step: int = 8  # gradient updates per train step (per step of all N envs)
     learning_starts: int = 10_000  # env steps collected before the first update
     uniform_warmup: bool = True  # before learning_starts: uniform actions in [-1, 1]; False: the policy samples
@@ -85,6 +86,7 @@ class SACConfig(TaskConfig):
         require(self.total_env_steps >= self.num_envs, "total_env_steps",
                 f">= num_envs ({self.num_envs})", self.total_env_steps)
         require(self.learning_starts >= 0, "learning_starts", ">= 0", self.learning_starts)
+        require(self.bc_weight >= 0, "bc_weight", ">= 0", self.bc_weight)
         require(self.target_entropy_per_dim < math.log(2.0), "target_entropy_per_dim",
                 "below log 2 (0.693), a uniform action's entropy", self.target_entropy_per_dim)
         require(LOG_STD_MIN < self.init_log_std < LOG_STD_MAX, "init_log_std",
@@ -246,7 +248,7 @@ def update(setup: SACSetup, ts: TrainState) -> tuple[TrainState, Metrics]:
         setup.critic_optimizer, grads, ts.critic_opt_state, ts.critic_params)
 
     (_, actor_metrics), grads = jax.value_and_grad(actor_loss, has_aux=True)(
-        ts.actor_params, critic_params, networks, batch.obs, actor_key, alpha)
+        ts.actor_params, critic_params, networks, batch.obs, actor_key, alpha, batch.action, config.bc_weight)
     actor_params, actor_opt_state = _apply_gradients(
         setup.actor_optimizer, grads, ts.actor_opt_state, ts.actor_params)
 
