@@ -71,7 +71,7 @@ def evaluate(
 
 
 def _training_row(summary: dict) -> dict:
-    return {k: summary[k] for k in ("algo", "wall_clock_s", "env_steps", "seeds")}
+    return {k: summary[k] for k in ("algo", "wall_clock_s", "env_steps", "seeds", "finished")}
 
 
 def _run_policies(task: str, overrides: dict, chosen: list[EvalPolicy], episodes: int, seed: int,

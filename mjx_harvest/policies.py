@@ -6,7 +6,6 @@ exported policy files, each optionally named for the results table as ``NAME=WHA
     --policy runs/harvest_sac/policy.jaxexport
 """
 
-import json
 from pathlib import Path
 from typing import Callable, NamedTuple
 
@@ -26,7 +25,8 @@ class EvalPolicy(NamedTuple):
 
     policy: batched ``state -> actions [batch, act]``; param_overrides: traced env
     parameters it needs (baselines); task_config: the task config it was trained with (an
-    exported policy), {} for baselines; training: the run's summary, if known.
+    exported policy), {} for baselines; training: how its run was trained, if known
+    (``RunDir.training``).
     """
 
     name: str
@@ -46,10 +46,8 @@ def _artifact(task: str, name: str, path: Path) -> EvalPolicy:
     if info["task"] != task:
         raise ValueError(f"the policy at {path} was trained on {info['task']!r}, not {task!r}")
     act = load_policy(artifact)
-    summary = run.root / "summary.json" if run else None
-    training = json.loads(summary.read_text()) if summary and summary.exists() else None
     return EvalPolicy(name or info.get("run_dir", artifact.stem), lambda state: act(state.obs), {},
-                      info["task_config"], training)
+                      info["task_config"], run.training() if run else None)
 
 
 def resolve(task: str, text: str, action_size: int) -> EvalPolicy:

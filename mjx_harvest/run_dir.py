@@ -7,6 +7,7 @@
     RUN_DIR/curves.png         learning curves
     RUN_DIR/policy.jaxexport   the exported deterministic policy (``export``)
     RUN_DIR/policy.json        what the exported policy is for (task, config, sizes)
+    RUN_DIR/summary.json       written when the run finishes: algo, seeds, wall clock, env steps
 """
 
 import dataclasses
@@ -56,6 +57,21 @@ class RunDir:
     curves = property(lambda self: self.root / "curves.png")
     policy = property(lambda self: self.root / "policy.jaxexport")
     policy_info = property(lambda self: self.root / "policy.json")
+    summary = property(lambda self: self.root / "summary.json")
+
+    def training(self) -> dict | None:
+        """How the run was trained: ``summary.json`` with ``finished`` True; for a run cut short
+        (killed, no summary), ``algo``, ``seeds`` and the last logged chunk's ``wall_clock_s``
+        (s) and ``env_steps`` (per seed) with ``finished`` False; None before any chunk."""
+        if self.summary.exists():
+            return {**json.loads(self.summary.read_text()), "finished": True}
+        rows = [json.loads(line) for line in self.metrics.read_text().splitlines()] if self.metrics.exists() else []
+        if not rows:
+            return None
+        spec = json.loads(self.config.read_text())
+        last = max(rows, key=lambda row: row["chunk"])
+        return {"algo": spec["algo"], "seeds": spec["seeds"], "wall_clock_s": last["wall_clock_s"],
+                "env_steps": last["env_steps"], "finished": False}
 
     def write_spec(self, spec: RunSpec) -> None:
         self.root.mkdir(parents=True, exist_ok=True)

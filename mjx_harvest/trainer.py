@@ -167,7 +167,7 @@ def finish(run_dir: RunDir, spec: RunSpec, compiled: Compiled, state: Any, wall_
     summary = {"task": spec.task, "algo": spec.algo, "seeds": spec.seeds,
                "eval_return": [None if math.isnan(r) else float(r) for r in returns], "best_seed": best,
                "wall_clock_s": wall_clock_s, "env_steps": int(np.asarray(state.env_steps)[best])}
-    (run_dir.root / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    run_dir.summary.write_text(json.dumps(summary, indent=2) + "\n")
     return summary
 
 
@@ -196,9 +196,8 @@ def export_run(run_dir: RunDir, seed: int | None = None) -> int:
     """Exports seed ``seed`` (default: the summary's best seed, else 0) of the run's latest
     checkpoint; returns the seed. Raises CheckpointError if the run has no checkpoint."""
     spec = run_dir.read_spec()
-    summary = run_dir.root / "summary.json"
     if seed is None:
-        seed = json.loads(summary.read_text())["best_seed"] if summary.exists() else 0
+        seed = json.loads(run_dir.summary.read_text())["best_seed"] if run_dir.summary.exists() else 0
     if not 0 <= seed < spec.seeds:
         raise ValueError(f"--seed must be in [0, {spec.seeds - 1}] for this {spec.seeds}-seed run, got {seed}")
     compiled = compile_run(spec)

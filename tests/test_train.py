@@ -63,12 +63,13 @@ def sac_runs(tmp_path_factory):
     with pytest.raises(Interrupt):
         trainer.train_run(broken, spec, eval_every=2, on_chunk=stop_after(2))
     assert latest_state(broken, spec)[0] == 2
+    cut_training = broken.training()
     resumed_summary = trainer.train_run(broken, resume=True, eval_every=2)
-    return spec, whole, broken, whole_summary, resumed_summary
+    return spec, whole, broken, whole_summary, resumed_summary, cut_training
 
 
 def test_resume_gives_the_uninterrupted_result(sac_runs):
-    spec, whole, broken, whole_summary, resumed_summary = sac_runs
+    spec, whole, broken, whole_summary, resumed_summary, _ = sac_runs
     done_a, state_a, _ = latest_state(whole, spec)
     done_b, state_b, _ = latest_state(broken, spec)
     assert done_a == done_b == 4  # 14 train steps in chunks of 4, 4, 4, 2
@@ -85,6 +86,16 @@ def test_resume_gives_the_uninterrupted_result(sac_runs):
     assert rows_a[-1]["eval_score"] == pytest.approx(whole_summary["eval_return"][1], rel=1e-5)
     assert whole_summary["eval_return"] == resumed_summary["eval_return"]
     assert whole.curves.stat().st_size > 10_000 and any(whole.tensorboard.glob("seed1/events*"))
+
+
+def test_a_cut_run_says_how_far_it_trained(sac_runs):
+    """A killed run (no summary) reports its last logged chunk as unfinished training."""
+    whole, broken, cut = sac_runs[1], sac_runs[2], sac_runs[5]
+    assert {k: v for k, v in cut.items() if k != "wall_clock_s"} == {
+        "algo": "sac", "seeds": 2, "env_steps": 2 * 4 * 4, "finished": False}  # 2 chunks of 4 steps of 4 envs
+    kept = [json.loads(line) for line in broken.metrics.read_text().splitlines()]  # the resume kept chunks 0, 1
+    assert cut["wall_clock_s"] == max(r["wall_clock_s"] for r in kept if r["chunk"] == 1) > 0
+    assert whole.training() == {**sac_runs[3], "finished": True}
 
 
 def test_the_seeds_differ(sac_runs):
@@ -179,7 +190,8 @@ def test_cli_trains_exports_and_evaluates_on_harvest(tmp_path, capsys):
     result = json.loads(table.read_text())
     assert set(result["rows"]) == {"osc_rl"} and result["rows"]["osc_rl"]["episodes"] == 4
     assert result["training"]["osc_rl"] == {"algo": "sac", "wall_clock_s": pytest.approx(
-        json.loads((out / "summary.json").read_text())["wall_clock_s"]), "env_steps": 16, "seeds": 1}
+        json.loads((out / "summary.json").read_text())["wall_clock_s"]), "env_steps": 16, "seeds": 1,
+        "finished": True}
     with pytest.raises(FileExistsError, match="--resume"):
         cli.train("harvest", algo="sac", total_env_steps=16, config=config, override=fast, out=out)
 
