@@ -10,8 +10,9 @@ import jax
 PRESETS: dict[tuple[str, str], dict[str, dict]] = {
     # Harvest SAC pulls its actor toward the buffer's actions (bc_weight 4): without it every
     # CPU trial's deterministic policy left the OSC baseline's actions within about a hundred
-    # updates and fell to 0% success; with it (64 envs) one seed dipped to 12% and came back
-    # to 56% in 12,800 env steps, another ended at 44% after 25,600, the OSC's level (README).
+    # updates and fell to 0% success; with it (64 envs) one seed ended at 56% after 12,800 env
+    # steps, another at 44% after 25,600, 13 to 15 points above the OSC on the same episodes
+    # (README); bc_weight 16 froze the policy below the OSC.
     ("harvest", "sac"): {
         "cpu": dict(num_envs=16, total_env_steps=1024, buffer_size=100_000, batch_size=128, updates_per_step=4,
                     learning_starts=256, init_alpha=0.05, bc_weight=4.0, chunk_train_steps=16, eval_episodes=16),
