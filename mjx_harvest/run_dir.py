@@ -17,6 +17,7 @@ from typing import Any
 
 from mjx_harvest import registry
 from mjx_harvest.algorithms import get_algorithm
+from mjx_harvest.metrics_log import read_rows
 
 
 @dataclasses.dataclass(frozen=True)
@@ -65,7 +66,7 @@ class RunDir:
         (s) and ``env_steps`` (per seed) with ``finished`` False; None before any chunk."""
         if self.summary.exists():
             return {**json.loads(self.summary.read_text()), "finished": True}
-        rows = [json.loads(line) for line in self.metrics.read_text().splitlines()] if self.metrics.exists() else []
+        rows = read_rows(self.metrics)
         if not rows:
             return None
         spec = json.loads(self.config.read_text())
