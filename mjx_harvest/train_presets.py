@@ -7,21 +7,23 @@ on one H100. Any field can still be set with ``--config key=value``.
 
 import jax
 
+# The SAC settings that keep harvest's actor near the actions its buffer holds (see below).
+HARVEST_SAC_BRAKE = dict(bc_weight=4.0, actor_lr_scale=0.1, uniform_warmup=False, init_alpha=0.02)
+
 PRESETS: dict[tuple[str, str], dict[str, dict]] = {
     # Harvest SAC pulls its actor toward the buffer's actions (bc_weight 4): without it every
     # CPU trial's deterministic policy left the OSC baseline's actions within about a hundred
     # updates and fell to 0% success; with it (64 envs) one seed ended at 56% after 12,800 env
     # steps, another at 44% after 25,600, 13 to 15 points above the OSC on the same episodes
     # (README); bc_weight 16 froze the policy below the OSC. Those runs also had the actor at a
-    # tenth of the critics' rate, warm-up from the initial policy and temperature 0.02, as the
-    # gpu preset has (with BC, uniform warm-up actions would pull the actor toward noise).
+    # tenth of the critics' rate, warm-up from the initial policy and temperature 0.02, as
+    # both presets have (with BC, uniform warm-up actions would pull the actor toward noise).
     ("harvest", "sac"): {
         "cpu": dict(num_envs=16, total_env_steps=1024, buffer_size=100_000, batch_size=128, updates_per_step=4,
-                    learning_starts=256, init_alpha=0.05, bc_weight=4.0, chunk_train_steps=16, eval_episodes=16),
+                    learning_starts=256, chunk_train_steps=16, eval_episodes=16, **HARVEST_SAC_BRAKE),
         "gpu": dict(num_envs=1024, total_env_steps=409_600, buffer_size=1_000_000, batch_size=1024,
-                    updates_per_step=32, learning_starts=20_480, learning_rate=3e-4, actor_lr_scale=0.1,
-                    uniform_warmup=False, init_alpha=0.02, bc_weight=4.0, chunk_train_steps=20,
-                    eval_episodes=256),
+                    updates_per_step=32, learning_starts=20_480, learning_rate=3e-4, chunk_train_steps=20,
+                    eval_episodes=256, **HARVEST_SAC_BRAKE),
     },
     # PPO's exploration starts at a standard deviation of 0.22 (log std -1.5) around the OSC
     # baseline (action 0), as SAC's does, rather than 1 (5.5 cm of target spread, not 25): on
