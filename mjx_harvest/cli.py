@@ -45,7 +45,7 @@ def evaluate(
 
     Args:
       task: registered task name (e.g. harvest).
-      policy: baseline names (harvest: osc, gravity; ball_balance: pd), run directories or exported policy
+      policy: baseline names (harvest: osc, gravity; ball_balance: pd, pd_clear), run directories or exported policy
         files, each optionally as NAME=WHAT to name its row (e.g. osc_rl=runs/harvest_sac).
       episodes: number of episodes, all run side by side in one batch.
       seed: PRNG seed of the episodes' layouts.

@@ -1,7 +1,7 @@
 """What ``mjx-harvest eval --policy`` accepts: a task's baseline names, run directories and
 exported policy files, each optionally named for the results table as ``NAME=WHAT``.
 
-    --policy osc gravity                    baselines (harvest: osc, gravity; ball_balance: pd)
+    --policy osc gravity                    baselines (harvest: osc, gravity; ball_balance: pd, pd_clear)
     --policy osc_rl=runs/harvest_sac        a run directory (its policy.jaxexport)
     --policy runs/harvest_sac/policy.jaxexport
 """

@@ -283,3 +283,29 @@ def test_osc_mode_through_make_evaluate():
     assert 0 < row["mean_ball_dist_m"] < 0.02
     assert np.all(np.asarray(totals["tilt_rad2"] / totals["agent_steps"]) < 1e-4)
     assert row["episode_return"] == pytest.approx(float(np.mean(totals["score"])))
+
+
+def test_pd_clear_gets_the_ball_past_the_first_brick_pass(ball_balance_env, ball_balance_fns):
+    """``pd_clear`` from two corner starts (+-0.1 m in x and y) through the way-out pass (a
+    level plate touches the brick from 1.88 s to 3.13 s): the schedule pitches the far edge up
+    by more than the 0.028 rad that clears the brick, so there is no collision (the level
+    ``pd`` collides at about 1.9 s), and the throw keeps the ball on the plate to 3.4 s. The
+    sweep time it reads from the plate's heading matches the clock to 0.05 s."""
+    env, (reset, step) = ball_balance_env, ball_balance_fns
+    state = reset(jax.random.PRNGKey(9), env.default_params())
+    ball = jnp.stack([env.ball_start_qpos(jnp.array([0.1, 0.1])), env.ball_start_qpos(jnp.array([-0.1, -0.1]))])
+    state = state.replace(data=state.data.replace(qpos=state.data.qpos.at[:, 7:14].set(ball)))
+    policy = jax.jit(baselines.pd_clear_policy())
+    sweep_time = jax.jit(baselines.sweep_time_s)
+    pitch_in_pass = []
+    for i in range(340):
+        state = step(state, policy(state))
+        assert not np.any(np.asarray(state.done)), f"episode ended at {(i + 1) * 0.01:.2f} s: {state.metrics}"
+        t = (i + 1) * 0.01
+        if 1.9 <= t <= 3.1:
+            q6 = np.arctan2(np.asarray(state.obs[:, 0]), np.asarray(state.obs[:, 2]))
+            pitch_in_pass.append(scene.HOLD_QPOS[5] - q6)  # far edge up is positive
+        if i % 50 == 49:
+            np.testing.assert_allclose(sweep_time(state.obs, state.params), state.data.time, atol=0.05)
+    assert np.min(pitch_in_pass) > 0.028
+    assert np.all(np.abs(np.asarray(state.obs[:, 6:8])) < scene.PLATE_HALF_SIZE_M[0])
