@@ -24,6 +24,12 @@ on all seven joints (so ``a = 0`` follows the sweep with a level plate, lagging 
 kd v / kp, about 2 cm, as the OSC has no velocity feed-forward) plus ``a[3:] *
 tau_null_scale_nm``. So the whole arm can lift or steer the plate around the brick.
 
+``action_mode="wrist_residual"`` (beyond the paper): the wrist torques are the scripted
+``pd_clear`` controller's (``ball_balance_baselines``, computed from this agent step's
+observation) plus the agent's two actions, their sum clipped to [-1, 1] and scaled as in
+"wrist"; so ``a = 0`` is ``pd_clear``, and a learner refines it (residual policy
+learning). The effort term and metric count the summed action, the torque applied.
+
 Observation, 22 numbers (the paper's list): sin and cos of q6, q7 (4), their velocities
 [rad/s] (2), the ball's x, y in the plate frame [m] (2) and their rates [m/s] (2), the
 plate's orientation quaternion (w, x, y, z) in the world frame (4) and its time derivative
@@ -73,11 +79,12 @@ from mjx_harvest import control, registry
 from mjx_harvest.config import TaskConfig, require, traced_defaults
 from mjx_harvest.env import State
 from mjx_harvest.mjx_env import MjxEnv
+from mjx_harvest.envs import ball_balance_baselines
 from mjx_harvest.envs import ball_balance_scene as scene
 
 NUM_JOINTS = 7
 NUM_HELD = 5  # joints 1-5 under the PD law in wrist mode; 6 and 7 are the agent's
-ACTION_MODES = ("wrist", "osc")
+ACTION_MODES = ("wrist", "osc", "wrist_residual")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -178,6 +185,7 @@ class BallBalanceEnv(MjxEnv):
         self.torque_limit_nm = np.asarray(m.actuator_ctrlrange[:, 1])
         self.hold_qpos = np.asarray(scene.HOLD_QPOS)
         self.plate_home_pos, self.plate_home_mat = self._plate_at_hold()
+        self._pd_clear = ball_balance_baselines.pd_clear_policy()
 
     def _plate_at_hold(self) -> tuple[np.ndarray, np.ndarray]:
         """Plate centre [3] (m) and orientation [3, 3] at HOLD_QPOS (C MuJoCo, float64)."""
@@ -195,7 +203,7 @@ class BallBalanceEnv(MjxEnv):
 
     @property
     def action_size(self) -> int:
-        return 2 if self.config.action_mode == "wrist" else 3 + NUM_JOINTS
+        return 3 + NUM_JOINTS if self.config.action_mode == "osc" else 2
 
     def ball_start_qpos(self, offset_xy: jax.Array) -> jax.Array:
         """[7] free-joint qpos of the ball at rest on the level plate, ``offset_xy`` [2] (m)
@@ -271,7 +279,7 @@ class BallBalanceEnv(MjxEnv):
     def motor_torque(self, data: mjx.Data, action: jax.Array, params: BallBalanceParams) -> jax.Array:
         """[7] motor torques (N m) for ``action`` (clipped to [-1, 1]) in this physics step."""
         hold = self._hold_torque(data, params)
-        if self.config.action_mode == "wrist":
+        if self.config.action_mode != "osc":
             gravity = control.gravity_torque(self.model, data)[:NUM_JOINTS]
             tau = gravity + jnp.concatenate([hold[:NUM_HELD], action * params.wrist_torque_nm])
         else:
@@ -300,9 +308,15 @@ class BallBalanceEnv(MjxEnv):
         normal = data.xmat[self.plate_body][:, 2]
         return jnp.arctan2(jnp.linalg.norm(normal[:2]), normal[2])
 
+    def base_action(self, state: State) -> jax.Array:
+        """[2] ``pd_clear``'s wrist action for one (unbatched) state: the residual mode's a = 0."""
+        return self._pd_clear(state.replace(obs=state.obs[None]))[0]
+
     def step(self, state: State, action: jax.Array) -> State:
         nan_action = jnp.any(jnp.isnan(action))
         action = jnp.clip(jnp.where(nan_action, 0.0, action), -1.0, 1.0)
+        if self.config.action_mode == "wrist_residual":
+            action = jnp.clip(action + self.base_action(state), -1.0, 1.0)
         params = state.params
 
         def substep(carry, _):

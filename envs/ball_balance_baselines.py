@@ -221,10 +221,10 @@ def pd_clear_policy(gains: PDGains = CLEAR_GAINS, schedule: ClearSchedule = Clea
     return policy
 
 
-def baselines(action_size: int) -> dict[str, Baseline]:
-    """The baselines by name: ``pd`` and ``pd_clear`` in the wrist action mode (2 actions),
-    none for OSC."""
-    if action_size != 2:
+def baselines(env) -> dict[str, Baseline]:
+    """The baselines of ``env`` (a ball_balance env) by name: ``pd`` and ``pd_clear`` in the
+    wrist action mode, none in the others (their actions mean something else)."""
+    if env.config.action_mode != "wrist":
         return {}
     return {"pd": Baseline(pd_policy(), {}), "pd_clear": Baseline(pd_clear_policy(), {})}
 

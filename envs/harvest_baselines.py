@@ -29,9 +29,10 @@ def zero_action(action_size: int):
     return policy
 
 
-def baselines(action_size: int) -> dict[str, Baseline]:
-    """The baselines by name; they share one policy, so one compiled evaluation serves both."""
-    zero = zero_action(action_size)
+def baselines(env) -> dict[str, Baseline]:
+    """The baselines of ``env`` (a harvest env) by name; they share one policy, so one
+    compiled evaluation serves both."""
+    zero = zero_action(env.action_size)
     return {
         "osc": Baseline(zero, {}),
         "gravity": Baseline(zero, {"kp": 0.0, "kd": 0.0}),

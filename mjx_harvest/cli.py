@@ -59,8 +59,8 @@ def evaluate(
                          f"{', '.join(TASK_TABLES)}")
     table = TASK_TABLES[task]
     overrides = parse_overrides(override)
-    action_size = registry.make(task, **overrides).action_size
-    chosen = [resolve(task, text, action_size) for text in policy]
+    env = registry.make(task, **overrides)
+    chosen = [resolve(task, text, env) for text in policy]
     enable_compile_cache()
     rows = _run_policies(task, overrides, chosen, episodes, seed, table.summarise)
     table.print(rows, console)

@@ -16,7 +16,7 @@ from mjx_harvest.envs import ball_balance_baselines, harvest_baselines
 from mjx_harvest.export import load_policy, policy_info
 from mjx_harvest.run_dir import RunDir
 
-# Per task: its baseline policies by name, from the action size.
+# Per task: its baseline policies by name, from the env they run in.
 TASK_BASELINES = {"harvest": harvest_baselines.baselines, "ball_balance": ball_balance_baselines.baselines}
 
 
@@ -50,8 +50,9 @@ def _artifact(task: str, name: str, path: Path) -> EvalPolicy:
                       info["task_config"], run.training() if run else None)
 
 
-def resolve(task: str, text: str, action_size: int) -> EvalPolicy:
-    """The policy ``text`` names for ``task`` (``action_size`` builds the baselines).
+def resolve(task: str, text: str, env) -> EvalPolicy:
+    """The policy ``text`` names for ``task`` (``env``, the task's env as evaluated, builds
+    the baselines).
 
     Raises ValueError naming the choices when ``text`` is neither a baseline nor a path.
     """
@@ -61,7 +62,7 @@ def resolve(task: str, text: str, action_size: int) -> EvalPolicy:
     path = Path(what)
     if path.exists():
         return _artifact(task, name, path)
-    baselines = TASK_BASELINES.get(task, lambda _: {})(action_size)
+    baselines = TASK_BASELINES.get(task, lambda _: {})(env)
     if what not in baselines:
         choices = ", ".join(baselines) or "no baselines"
         raise ValueError(f"unknown policy {what!r} for {task}: not a run directory or exported policy file, "

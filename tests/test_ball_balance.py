@@ -18,6 +18,7 @@ from mjx_harvest.envs import ball_balance_baselines as baselines
 from mjx_harvest.envs import ball_balance_scene as scene
 from mjx_harvest.envs import ball_balance_table
 from mjx_harvest.evaluate import make_evaluate
+from mjx_harvest.wrappers import Batched
 
 GAINS = baselines.PDGains()
 G = 9.81
@@ -309,3 +310,26 @@ def test_pd_clear_gets_the_ball_past_the_first_brick_pass(ball_balance_env, ball
             np.testing.assert_allclose(sweep_time(state.obs, state.params), state.data.time, atol=0.05)
     assert np.min(pitch_in_pass) > 0.028
     assert np.all(np.abs(np.asarray(state.obs[:, 6:8])) < scene.PLATE_HALF_SIZE_M[0])
+
+
+def test_residual_mode_at_zero_is_pd_clear(ball_balance_env, ball_balance_fns):
+    """``action_mode="wrist_residual"`` with a = 0 replays the wrist mode driven by
+    ``pd_clear``: the same states for 30 agent steps from the same reset, the effort metric
+    being pd_clear's action's; a residual adds to it, clipped to [-1, 1]. The wrist mode's
+    baselines are not offered there (their actions would be added to pd_clear's)."""
+    env, (reset, step) = ball_balance_env, ball_balance_fns
+    residual = mjx_harvest.make("ball_balance", action_mode="wrist_residual")
+    r_step = jax.jit(Batched(residual, 2).step)
+    state = reset(jax.random.PRNGKey(4), env.default_params())
+    mine, reference, policy = state, state, jax.jit(baselines.pd_clear_policy())
+    for _ in range(30):
+        action = policy(reference)
+        reference = step(reference, action)
+        mine = r_step(mine, jnp.zeros((2, 2)))
+        np.testing.assert_allclose(mine.data.qpos, reference.data.qpos, atol=1e-6)
+        np.testing.assert_allclose(mine.metrics["effort"], jnp.sum(action**2, axis=-1), rtol=1e-5)
+    pushed = r_step(mine, jnp.full((2, 2), 0.5))
+    expected = jnp.clip(policy(mine) + 0.5, -1.0, 1.0)
+    np.testing.assert_allclose(pushed.metrics["effort"], jnp.sum(expected**2, axis=-1), rtol=1e-5)
+    assert residual.action_size == 2 and baselines.baselines(residual) == {}
+    assert set(baselines.baselines(env)) == {"pd", "pd_clear"}
