@@ -26,9 +26,11 @@ tau_null_scale_nm``. So the whole arm can lift or steer the plate around the bri
 
 ``action_mode="wrist_residual"`` (beyond the paper): the wrist torques are the scripted
 ``pd_clear`` controller's (``ball_balance_baselines``, computed from this agent step's
-observation) plus the agent's two actions, their sum clipped to [-1, 1] and scaled as in
-"wrist"; so ``a = 0`` is ``pd_clear``, and a learner refines it (residual policy
-learning). The effort term and metric count the summed action, the torque applied.
+observation) plus ``residual_scale`` (default 0.2) times the agent's two actions, the sum
+clipped to [-1, 1] and scaled as in "wrist"; so ``a = 0`` is ``pd_clear``, and a learner
+refines it within a fifth of the torque range (residual policy learning; with the full
+range, a CPU trial of SAC lost every ball). The effort term and metric count the summed
+action, the torque applied.
 
 Observation, 22 numbers (the paper's list): sin and cos of q6, q7 (4), their velocities
 [rad/s] (2), the ball's x, y in the plate frame [m] (2) and their rates [m/s] (2), the
@@ -114,6 +116,7 @@ class BallBalanceConfig(TaskConfig):
     osc_kd: float = 40.0
     target_offset_m: float = 0.1
     tau_null_scale_nm: tuple = (5.0, 5.0, 5.0, 5.0, 2.0, 2.0, 0.5)
+    residual_scale: float = 0.2
 
     def check(self) -> None:
         require(self.action_mode in ACTION_MODES, "action_mode", f"one of {ACTION_MODES}", self.action_mode)
@@ -124,7 +127,7 @@ class BallBalanceConfig(TaskConfig):
         require(0 <= self.ball_start_m <= half, "ball_start_m", f"in [0, {half}] m (on the plate)", self.ball_start_m)
         require(self.sweep_period_s > 0, "sweep_period_s", "> 0 s", self.sweep_period_s)
         for name in ("k_ball", "w_ball", "w_tilt", "w_effort", "r_collision", "r_ball_off", "osc_kp", "osc_kd",
-                     "target_offset_m", "brick_reach_m", "brick_overlap_m"):
+                     "target_offset_m", "brick_reach_m", "brick_overlap_m", "residual_scale"):
             require(getattr(self, name) >= 0, name, ">= 0", getattr(self, name))
         for name, size in (("wrist_torque_nm", 2), ("hold_kp", NUM_JOINTS), ("hold_kd", NUM_JOINTS),
                            ("tau_null_scale_nm", NUM_JOINTS)):
@@ -135,7 +138,8 @@ class BallBalanceConfig(TaskConfig):
 @struct.dataclass
 class BallBalanceParams:
     """Traced parameters: reward weights (k_ball in 1/m^2), torque scales [N m], PD gains
-    [N m/rad, N m s/rad], the sweep [rad, s] and the OSC's gains [1/s^2, 1/s] and scales."""
+    [N m/rad, N m s/rad], the sweep [rad, s], the OSC's gains [1/s^2, 1/s] and scales, and
+    the residual mode's share of the wrist torque range."""
 
     k_ball: jax.Array
     w_ball: jax.Array
@@ -152,6 +156,7 @@ class BallBalanceParams:
     osc_kd: jax.Array
     target_offset_m: jax.Array
     tau_null_scale_nm: jax.Array
+    residual_scale: jax.Array
 
 
 def sweep(time_s: jax.Array, params: BallBalanceParams) -> tuple[jax.Array, jax.Array]:
@@ -316,7 +321,7 @@ class BallBalanceEnv(MjxEnv):
         nan_action = jnp.any(jnp.isnan(action))
         action = jnp.clip(jnp.where(nan_action, 0.0, action), -1.0, 1.0)
         if self.config.action_mode == "wrist_residual":
-            action = jnp.clip(action + self.base_action(state), -1.0, 1.0)
+            action = jnp.clip(self.base_action(state) + state.params.residual_scale * action, -1.0, 1.0)
         params = state.params
 
         def substep(carry, _):

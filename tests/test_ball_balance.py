@@ -315,7 +315,8 @@ def test_pd_clear_gets_the_ball_past_the_first_brick_pass(ball_balance_env, ball
 def test_residual_mode_at_zero_is_pd_clear(ball_balance_env, ball_balance_fns):
     """``action_mode="wrist_residual"`` with a = 0 replays the wrist mode driven by
     ``pd_clear``: the same states for 30 agent steps from the same reset, the effort metric
-    being pd_clear's action's; a residual adds to it, clipped to [-1, 1]. The wrist mode's
+    being pd_clear's action's; a residual adds residual_scale (0.2) times itself, clipped to
+    [-1, 1]. The wrist mode's
     baselines are not offered there (their actions would be added to pd_clear's)."""
     env, (reset, step) = ball_balance_env, ball_balance_fns
     residual = mjx_harvest.make("ball_balance", action_mode="wrist_residual")
@@ -329,7 +330,7 @@ def test_residual_mode_at_zero_is_pd_clear(ball_balance_env, ball_balance_fns):
         np.testing.assert_allclose(mine.data.qpos, reference.data.qpos, atol=1e-6)
         np.testing.assert_allclose(mine.metrics["effort"], jnp.sum(action**2, axis=-1), rtol=1e-5)
     pushed = r_step(mine, jnp.full((2, 2), 0.5))
-    expected = jnp.clip(policy(mine) + 0.5, -1.0, 1.0)
+    expected = jnp.clip(policy(mine) + 0.2 * 0.5, -1.0, 1.0)
     np.testing.assert_allclose(pushed.metrics["effort"], jnp.sum(expected**2, axis=-1), rtol=1e-5)
     assert residual.action_size == 2 and baselines.baselines(residual) == {}
     assert set(baselines.baselines(env)) == {"pd", "pd_clear"}
