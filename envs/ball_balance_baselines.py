@@ -96,18 +96,27 @@ class PDGains(NamedTuple):
     kd: tuple = (2.7, 0.76)
 
 
+def _wrist_reading(obs: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array, jax.Array]:
+    """From observations [B, 22]: wrist angles q6, q7 [B, 2] (rad) and rates (rad/s), the
+    ball's x, y on the plate [B, 2] (m) and rates (m/s)."""
+    return jnp.arctan2(obs[:, 0:2], obs[:, 2:4]), obs[:, 4:6], obs[:, 6:8], obs[:, 8:10]
+
+
+def _inner_loop(tilt: jax.Array, obs: jax.Array, gains: PDGains, params) -> jax.Array:
+    """The inner PD law toward the held posture tilted by ``tilt`` [B, 2] (rad; pitch, roll):
+    wrist actions [B, 2] in [-1, 1]."""
+    q, qd, _, _ = _wrist_reading(obs)
+    hold = jnp.asarray(HOLD_QPOS[5:], jnp.float32)
+    tau = jnp.asarray(gains.kp) * (hold - tilt - q) - jnp.asarray(gains.kd) * qd
+    return jnp.clip(tau / params.wrist_torque_nm, -1.0, 1.0)
+
+
 def pd_policy(gains: PDGains = PDGains()):
     """A batched policy: states [B] -> wrist actions [B, 2] of the cascade above."""
-    hold = jnp.asarray(HOLD_QPOS[5:], jnp.float32)
-    kp, kd = jnp.asarray(gains.kp), jnp.asarray(gains.kd)
 
     def policy(state: State) -> jax.Array:
-        obs = state.obs
-        q = jnp.arctan2(obs[:, 0:2], obs[:, 2:4])
-        qd, ball, ball_rate = obs[:, 4:6], obs[:, 6:8], obs[:, 8:10]
-        target = hold - (gains.tilt_per_m * ball + gains.tilt_per_mps * ball_rate)
-        tau = kp * (target - q) - kd * qd
-        return jnp.clip(tau / state.params.wrist_torque_nm, -1.0, 1.0)
+        _, _, ball, ball_rate = _wrist_reading(state.obs)
+        return _inner_loop(gains.tilt_per_m * ball + gains.tilt_per_mps * ball_rate, state.obs, gains, state.params)
 
     return policy
 
@@ -199,13 +208,10 @@ def ball_reference(t: jax.Array, params, schedule: ClearSchedule):
 
 def pd_clear_policy(gains: PDGains = CLEAR_GAINS, schedule: ClearSchedule = ClearSchedule()):
     """A batched policy: states [B] -> wrist actions [B, 2] of the scheduled cascade."""
-    hold = jnp.asarray(HOLD_QPOS[5:], jnp.float32)
-    kp, kd = jnp.asarray(gains.kp), jnp.asarray(gains.kd)
 
     def policy(state: State) -> jax.Array:
         obs = state.obs
-        q = jnp.arctan2(obs[:, 0:2], obs[:, 2:4])
-        qd, ball, ball_rate = obs[:, 4:6], obs[:, 6:8], obs[:, 8:10]
+        _, _, ball, ball_rate = _wrist_reading(obs)
         t = sweep_time_s(obs, state.params)
         x_ref, v_ref, a_ref, passing = ball_reference(t, state.params, schedule)
         pitch = (-a_ref / ROLL_ACCEL_PER_RAD + gains.tilt_per_m * (ball[:, 0] - x_ref)
@@ -215,8 +221,7 @@ def pd_clear_policy(gains: PDGains = CLEAR_GAINS, schedule: ClearSchedule = Clea
         roll = jnp.where(passing, jnp.clip(roll, -schedule.max_roll_rad, schedule.max_roll_rad), roll)
         bound = schedule.max_tilt_rad * jnp.clip(t / jnp.maximum(schedule.start_ramp_s, 1e-6), 0.0, 1.0)[:, None]
         tilt = jnp.clip(jnp.stack([pitch, roll], axis=-1), -bound, bound)
-        tau = kp * (hold - tilt - q) - kd * qd
-        return jnp.clip(tau / state.params.wrist_torque_nm, -1.0, 1.0)
+        return _inner_loop(tilt, obs, gains, state.params)
 
     return policy
 
