@@ -69,9 +69,9 @@ class RunDir:
         rows = read_rows(self.metrics)
         if not rows:
             return None
-        spec = json.loads(self.config.read_text())
+        spec = self.read_spec()
         last = max(rows, key=lambda row: row["chunk"])
-        return {"algo": spec["algo"], "seeds": spec["seeds"], "wall_clock_s": last["wall_clock_s"],
+        return {"algo": spec.algo, "seeds": spec.seeds, "wall_clock_s": last["wall_clock_s"],
                 "env_steps": last["env_steps"], "finished": False}
 
     def write_spec(self, spec: RunSpec) -> None:
