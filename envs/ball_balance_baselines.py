@@ -18,60 +18,63 @@ kp = I 30^2, kd = 2 I 30). The plate stays near level, so the sweep carries it i
 brick: this is the baseline that shows the brick matters.
 
 ``pd_clear``: the same cascade, scheduled by the sweep's phase so that it clears the brick
-and keeps the ball; it shows the task is feasible. Numbers for the default scene and sweep
-(A = 1.2 rad, T = 10 s), measured with C MuJoCo along the nominal sweep:
+and keeps the ball near the centre; it shows the task is feasible. Numbers for the default
+scene and sweep (A = 1.2 rad, T = 10 s), measured with C MuJoCo along the nominal sweep:
 
 * the brick window: a level plate touches the brick while q1 is in [0.37, 0.83] rad (1.88 to
   3.13 s on the way out, 6.87 to 8.12 s on the way back); pitching the far edge up by
-  0.028 rad (a q6 offset of -0.028) clears it all the way, 0.025 rad does not;
+  0.028 rad (a q6 offset of -0.028) clears it along the nominal sweep, 0.025 rad does not;
+  under the arm's own tracking lag the plate needs more: a pitch floor of 0.032 rad got
+  through every CPU trial, 0.031 collided in 27 of 32 episodes, so the floor is 0.034;
 * the sweep time t is read from the observation, not a clock: q1 = -(the plate's heading)
   from its quaternion, t = (T / 2 pi) arccos(1 - 2 q1 / A) on the way out (world yaw rate
-  < 0), T - that on the way back (``sweep_time_s``);
-* the pass: the window widened by ``margin_s`` = 0.15 s on each side (2h = 1.55 s), in
-  which the plate is pitched up by ``pitch_rad`` = 0.036 rad (the ball then accelerates
-  toward -x at a_p = 0.6 g 0.036 = 0.21 m/s^2). A ball starting the pass at rest rolls
-  a_p (2h)^2 / 2 = 0.25 m in it, more than the plate's width, so the ball is *thrown* up the
-  slope instead: its reference enters the pass at +a_p h = 0.16 m/s toward +x, turns at the
-  middle a_p h^2 / 2 = 6 cm further out (a quarter of the roll from rest) and leaves as
-  fast toward -x. Before the pass the far edge is lowered (``pre_accel_ratio`` 2: 0.072 rad) for
-  a_p h / (2 a_p) = 0.39 s to give the ball that speed; after it the mirror image stops it;
-* the rest point: ``rest_x_m`` = -0.04 m around each pass (so the whole excursion, about
-  9.5 cm, stays on the plate), blended to the centre over ``lead_s`` = 0.8 s beyond, so
-  that between and after the passes the ball sits at the centre, where the reward is;
+  < 0), T - that on the way back (``sweep_time_s``; near the turn at T/2, where the rate
+  is about 0, either reading may come, and nothing there depends on which);
+* the sweep's own pull (``sweep_tilt_rad``): the plate, r = 0.659 m from joint 1's axis,
+  accelerates toward the axis at r q1'^2 and along -y at r q1'' (plate frame), which rolls
+  the ball the other way at 3/5 of that; a tilt by a / g cancels it (up to 0.01 rad of
+  pitch at mid-pass and 0.016 rad of roll at the ends of the sweep; without it the ball sat
+  0.8 cm off the centre between the passes);
+* the pass: the window widened by ``margin_s`` = 0.11 s on each side (2h = 1.47 s), in
+  which the ball's reference accelerates toward -x at ``pass_accel_mps2`` = 0.15 m/s^2
+  (a pitch of 0.026 rad plus the sweep's 0.008 to 0.009, at the floor). A ball starting
+  the pass at rest would roll a (2h)^2 / 2 = 16 cm in it, so the ball is *thrown* up the
+  slope instead, centred: it enters the pass at -c = -a h^2 / 4 = -2.0 cm moving toward +x
+  at a h = 0.11 m/s, turns at +c in the middle and leaves at -c as fast toward -x. Before
+  the pass a swing from rest at the centre (``swing_accel_mps2`` = 0.55 m/s^2 toward -x,
+  then toward +x) gives it that speed, reaching -(c + (a h)^2 / (2 a_s)) = -3.1 cm at its
+  farthest; after the pass the mirror image brings it back to rest at the centre;
+* the wrist's lag: the inner loop follows a tilt step in about 0.07 s (``lead_s``), so the
+  feed-forward tilts (of the reference's acceleration and of the sweep's pull) are those
+  of t + lead_s (CPU, 32 episodes: mean distance 1.84 cm without the lead, 1.70 cm with
+  it); the pitch floor holds at t;
+* the start: the ball starts anywhere within 12.5 cm of the centre, so until ``start_s`` =
+  0.9 s (before the first swing) the outer loop runs at ``start_boost`` = 1.5 times its
+  bandwidth (4.5 rad/s; 1.84 cm to 1.68 cm); at that bandwidth in the passes the feedback
+  drove the pitch about and the plate hit the brick in 31 of 32 episodes;
 * the way back is the way out mirrored in time (t -> T - t; the rate changes sign).
-
-The brief's simpler schedule (the ball's set point at +8 cm before each pass, a fixed
-0.036 rad pitch through it without ball feedback in x, the centre after) also got through
-in a CPU trial (30 of 32 episodes, losing the two balls that start at the far edge): the
-sweep's centrifugal pull (0.6 w^2 r, about 0.06 m/s^2 at mid-pass, not modelled here) cuts
-the roll from rest to about 16 cm; the throw leaves the ball a wider margin (in the passes
-it stays within -0.05 to +0.075 m) and more reward.
 
 The control law around that reference (x_ref, v_ref, a_ref)::
 
-    pitch = -a_ref / (0.6 g) + tilt_per_m (x - x_ref) + tilt_per_mps (xdot - v_ref)
-    roll  = tilt_per_m y + tilt_per_mps ydot
-    in the pass: pitch >= min_pitch_rad (0.031 rad), |roll| <= max_roll_rad (0.03 rad)
+    pitch = pitch_sweep - a_ref / (0.6 g) + tilt_per_m (x - x_ref) + tilt_per_mps (xdot - v_ref)
+    roll  = roll_sweep + tilt_per_m y + tilt_per_mps ydot
+    in the pass: pitch >= min_pitch_rad (0.034 rad), |roll| <= max_roll_rad (0.03 rad)
     bound = max_tilt_rad (0.1 rad) min(1, t / start_ramp_s (0.6 s))
     q_target = q_hold - clip((pitch, roll), +-bound); the inner PD as ``pd``
 
 with the outer loop at 3 rad/s, critically damped (tilt_per_m = 9 / (0.6 g), tilt_per_mps
-= 6 / (0.6 g)), so that a ball starting anywhere reaches the rest point before the first
-pass. Why the bounds: the pitch floor keeps the clearance whatever the feedback asks; a
-rolled plate lowers a corner toward the brick; a fast pitch flings the ball outward (the
-pitch axis, joint 6, is 0.33 m behind the plate's centre, and the plate's turn spins the
-rolling ball up), so the tilt is bounded, and at the start, where a ball may rest within a
-millimetre or two of an edge, the bound grows from 0 with the sweep time read from the
+= 6 / (0.6 g)). Why the bounds: the pitch floor keeps the clearance whatever the feedback
+asks; a rolled plate lowers a corner toward the brick; a fast pitch flings the ball outward
+(the pitch axis, joint 6, is 0.33 m behind the plate's centre, and the plate's turn spins
+the rolling ball up), so the tilt is bounded, and at the start, where a ball may rest within
+a millimetre or two of an edge, the bound grows from 0 with the sweep time read from the
 observation (in the first two agent steps the yaw rate's sign still reads as the way back,
-t = T, so the bound is full there; it ramps from 0.03 s). Without the ramp 2 of 64 balls,
-starting within 2 mm of the far edge, left the plate in the first 0.1 s; ramping over
-0.3 s still lost one of them, 0.6 s none. Ramping on min(t, T - t) instead (so that the
-time's misreading at the start does not matter) loses as many balls, starting 4 mm from
-the +y edge, which the sweep's own start pushes outward and a slowly rolling plate cannot
-hold. Other margins found in CPU trials (64 episodes): a margin of 0.08 s collides on the
-way back (the wrist cannot swing from -0.072 to +0.036 rad in time), 0.11 s does not;
-pitch 0.031 rad with a floor of 0.027 still clears. What it still loses (3 of 256
-episodes): balls starting within 2 mm of an edge (or on it), off in the first 0.06 s.
+t = T, so the bound is full there; it ramps from 0.03 s). Ramping over 0.3 s instead of 0.6
+lost 1 of 32 balls, starting at an edge.
+
+An earlier schedule (rest point at -4 cm around each pass, thrown 9.5 cm out and back, no
+feed-forward of the sweep) kept the ball as well (253 of 256 CPU episodes) at 3.4 cm from
+the centre on average; this one halves that.
 """
 
 from typing import NamedTuple
@@ -123,21 +126,25 @@ def pd_policy(gains: PDGains = PDGains()):
 
 class ClearSchedule(NamedTuple):
     """``pd_clear``'s schedule (module docstring): joint 1's angles [rad] between which a
-    level plate touches the brick, the pitch-up margin on each side [s], the pass pitch and
-    its floor [rad], the roll bound in the pass [rad], the throw's acceleration ratio, the
-    ball's rest point [m] around a pass and the blend to the centre [s], the tilt bound [rad]
-    and its ramp from 0 at the start of the sweep [s]."""
+    level plate touches the brick, the pitch-up margin on each side [s], the ball's
+    acceleration toward -x in the pass [m/s^2], the pitch floor and roll bound in the pass
+    [rad], the swing's acceleration [m/s^2], the plate centre's distance from joint 1's axis
+    [m], the tilt bound [rad] and its ramp from 0 at the start of the sweep [s], the
+    feed-forward's lead [s], and until when [s] and by what factor the outer loop's
+    bandwidth is raised at the start."""
 
     pass_q1_rad: tuple = (0.37, 0.83)
-    margin_s: float = 0.15
-    pitch_rad: float = 0.036
-    min_pitch_rad: float = 0.031
+    margin_s: float = 0.11
+    pass_accel_mps2: float = 0.15
+    min_pitch_rad: float = 0.034
     max_roll_rad: float = 0.03
-    pre_accel_ratio: float = 2.0
-    rest_x_m: float = -0.04
-    lead_s: float = 0.8
+    swing_accel_mps2: float = 0.55
+    plate_radius_m: float = 0.659
     max_tilt_rad: float = 0.1
     start_ramp_s: float = 0.6
+    lead_s: float = 0.07
+    start_s: float = 0.9
+    start_boost: float = 1.5
 
 
 # The outer loop at 3 rad/s, critically damped: 9 / (0.6 g) rad/m, 6 / (0.6 g) rad s/m.
@@ -163,29 +170,37 @@ def sweep_time_s(obs: jax.Array, params) -> jax.Array:
     return jnp.where(yaw_rate <= 0, out, params.sweep_period_s - out)
 
 
-def _throw(u: jax.Array, half: jax.Array, a_pass: jax.Array, a_pre: jax.Array):
-    """The throw at ``u`` [s] from the pass centre: offset [m] from the rest point, its
-    derivative in u [m/s] and acceleration [m/s^2], and whether the plate is pitched up."""
-    v_in = a_pass * half
-    pre = v_in / jnp.maximum(a_pre, 1e-6)
-    passing, pre_phase = u < half, (u >= half) & (u < half + pre)
-    w_pass, w_pre = half - u, half + pre - u
-    offset = jnp.where(passing, 0.5 * a_pre * pre**2 + v_in * w_pass - 0.5 * a_pass * w_pass**2,
-                       jnp.where(pre_phase, 0.5 * a_pre * w_pre**2, 0.0))
-    slope = jnp.where(passing, a_pass * w_pass - v_in, jnp.where(pre_phase, -a_pre * w_pre, 0.0))
-    accel = jnp.where(passing, -a_pass, jnp.where(pre_phase, a_pre, 0.0))
-    return offset, slope, accel, passing
+def sweep_tilt_rad(t: jax.Array, params, schedule: ClearSchedule) -> jax.Array:
+    """[B, 2] the (pitch, roll) [rad] that cancels the sweep's pull on the ball at sweep time
+    ``t`` [s]: the plate's centripetal r q1'^2 (toward the axis, -x) and tangential r q1''
+    (toward -y while q1'' > 0) accelerations push the ball the other way, and a tilt by
+    a / g pulls it back as hard (both scaled by the same 3/5 for a rolling shell)."""
+    omega = 2 * jnp.pi / params.sweep_period_s
+    half = params.sweep_amplitude_rad / 2
+    rate, accel = half * omega * jnp.sin(omega * t), half * omega**2 * jnp.cos(omega * t)
+    return schedule.plate_radius_m / GRAVITY_MPS2 * jnp.stack([rate**2, accel], axis=-1)
 
 
-def _rest_point(u: jax.Array, begin: jax.Array, schedule: ClearSchedule):
-    """The rest point [m], its derivative in u [m/s] and second derivative [m/s^2]: rest_x_m
-    within ``begin`` [s] of the pass centre, a raised cosine to 0 over lead_s beyond."""
-    phase = jnp.pi * jnp.clip((u - begin) / schedule.lead_s, 0.0, 1.0)
-    blending = (phase > 0) & (phase < jnp.pi)
-    k = jnp.pi / schedule.lead_s
-    half_rest = 0.5 * schedule.rest_x_m
-    return (half_rest * (1 + jnp.cos(phase)), jnp.where(blending, -half_rest * k * jnp.sin(phase), 0.0),
-            jnp.where(blending, -half_rest * k**2 * jnp.cos(phase), 0.0))
+def _swing(u: jax.Array, half: jax.Array, a_pass: float, a_swing: float):
+    """The ball's offset [m] along x at ``u`` [s] from the pass centre, its derivative in u
+    [m/s] and its second derivative [m/s^2], and whether the plate is in the pass.
+
+    In the pass (u < half) the ball turns at +c = a_pass half^2 / 4 in the middle and is at
+    -c on both edges, moving at v = a_pass half; beyond, a swing from rest at 0 brings it
+    there: a_swing toward -x for tau1, then toward +x for tau1 + v / a_swing, with
+    a_swing tau1^2 = c + v^2 / (2 a_swing) (so it reaches -(c + v^2 / (2 a_swing)) at its
+    farthest)."""
+    c, v = a_pass * half**2 / 4, a_pass * half
+    turn = v / a_swing
+    tau1 = jnp.sqrt(c / a_swing + turn**2 / 2)
+    w = u - half
+    z = jnp.maximum(2 * tau1 + turn - w, 0.0)  # time to the swing's end
+    passing, braking = u < half, (w >= 0) & (w < tau1 + turn)
+    offset = jnp.where(passing, c - a_pass * u**2 / 2,
+                       jnp.where(braking, -c - v * w + a_swing * w**2 / 2, -a_swing * z**2 / 2))
+    slope = jnp.where(passing, -a_pass * u, jnp.where(braking, -v + a_swing * w, a_swing * z))
+    curve = jnp.where(passing, -a_pass, jnp.where(braking, a_swing, jnp.where(z > 0, -a_swing, 0.0)))
+    return offset, slope, curve, passing
 
 
 def ball_reference(t: jax.Array, params, schedule: ClearSchedule):
@@ -197,13 +212,8 @@ def ball_reference(t: jax.Array, params, schedule: ClearSchedule):
     half = (end - start) / 2
     back = t > params.sweep_period_s / 2
     s = jnp.where(back, params.sweep_period_s - t, t) - (start + half)
-    u = jnp.abs(s)
-    a_pass = ROLL_ACCEL_PER_RAD * schedule.pitch_rad
-    a_pre = schedule.pre_accel_ratio * a_pass
-    offset, slope, accel, passing = _throw(u, half, a_pass, a_pre)
-    rest, rest_slope, rest_accel = _rest_point(u, half + a_pass * half / jnp.maximum(a_pre, 1e-6), schedule)
-    rate = (slope + rest_slope) * jnp.sign(s) * jnp.where(back, -1.0, 1.0)
-    return rest + offset, rate, accel + rest_accel, passing
+    offset, slope, curve, passing = _swing(jnp.abs(s), half, schedule.pass_accel_mps2, schedule.swing_accel_mps2)
+    return offset, slope * jnp.sign(s) * jnp.where(back, -1.0, 1.0), curve, passing
 
 
 def pd_clear_policy(gains: PDGains = CLEAR_GAINS, schedule: ClearSchedule = ClearSchedule()):
@@ -213,11 +223,15 @@ def pd_clear_policy(gains: PDGains = CLEAR_GAINS, schedule: ClearSchedule = Clea
         obs = state.obs
         _, _, ball, ball_rate = _wrist_reading(obs)
         t = sweep_time_s(obs, state.params)
-        x_ref, v_ref, a_ref, passing = ball_reference(t, state.params, schedule)
-        pitch = (-a_ref / ROLL_ACCEL_PER_RAD + gains.tilt_per_m * (ball[:, 0] - x_ref)
-                 + gains.tilt_per_mps * (ball_rate[:, 0] - v_ref))
+        x_ref, v_ref, _, passing = ball_reference(t, state.params, schedule)
+        _, _, a_ref, _ = ball_reference(t + schedule.lead_s, state.params, schedule)
+        sweep_tilt = sweep_tilt_rad(t + schedule.lead_s, state.params, schedule)
+        boost = jnp.where(t < schedule.start_s, schedule.start_boost, 1.0)
+        k_x, k_v = gains.tilt_per_m * boost**2, gains.tilt_per_mps * boost
+        pitch = (sweep_tilt[:, 0] - a_ref / ROLL_ACCEL_PER_RAD + k_x * (ball[:, 0] - x_ref)
+                 + k_v * (ball_rate[:, 0] - v_ref))
         pitch = jnp.where(passing, jnp.maximum(pitch, schedule.min_pitch_rad), pitch)
-        roll = gains.tilt_per_m * ball[:, 1] + gains.tilt_per_mps * ball_rate[:, 1]
+        roll = sweep_tilt[:, 1] + k_x * ball[:, 1] + k_v * ball_rate[:, 1]
         roll = jnp.where(passing, jnp.clip(roll, -schedule.max_roll_rad, schedule.max_roll_rad), roll)
         bound = schedule.max_tilt_rad * jnp.clip(t / jnp.maximum(schedule.start_ramp_s, 1e-6), 0.0, 1.0)[:, None]
         tilt = jnp.clip(jnp.stack([pitch, roll], axis=-1), -bound, bound)

@@ -286,6 +286,57 @@ def test_osc_mode_through_make_evaluate():
     assert row["episode_return"] == pytest.approx(float(np.mean(totals["score"])))
 
 
+def test_pd_clear_reference_is_smooth_and_centred(ball_balance_env):
+    """``ball_reference`` against its own numerical derivatives along the whole sweep (the
+    rate is d x_ref / dt and the acceleration d rate / dt, way out and back), continuous,
+    and with the hand-worked shape of the centred throw: +c = a h^2 / 4 at the pass centre,
+    -c at its edges moving at a h, at rest at 0 between the passes, never beyond
+    -(c + (a h)^2 / (2 a_s))."""
+    params, schedule = ball_balance_env.default_params(), baselines.ClearSchedule()
+    t = jnp.arange(0.0, 10.0, 1e-4)
+    x, v, a, passing = (np.asarray(f, np.float64) for f in baselines.ball_reference(t, params, schedule))
+    dt = 1e-4
+    np.testing.assert_allclose(np.gradient(x, dt)[1:-1], v[1:-1], atol=2e-3)
+    step = np.abs(np.diff(a)) > 1e-6
+    smooth = ~np.concatenate([[True], step]) & ~np.concatenate([step, [True]])  # away from a's steps
+    np.testing.assert_allclose(np.gradient(v, dt)[smooth], a[smooth], atol=0.02)
+    assert np.max(np.abs(np.diff(x))) < 1e-4 and np.max(np.abs(np.diff(v))) < 1e-3
+    t_in, t_out = (float(baselines.sweep_angle_time_s(jnp.asarray(q), params)) for q in schedule.pass_q1_rad)
+    h, acc = (t_out - t_in) / 2 + schedule.margin_s, schedule.pass_accel_mps2
+    c = acc * h**2 / 4
+    i_mid, i_edge = (int(round(tc / dt)) for tc in ((t_in + t_out) / 2, t_in - schedule.margin_s))
+    assert x[i_mid] == pytest.approx(c, abs=1e-5) and x[i_edge] == pytest.approx(-c, abs=1e-4)
+    assert v[i_edge] == pytest.approx(acc * h, abs=1e-3)
+    assert np.mean(passing) == pytest.approx(4 * h / 10.0, abs=1e-3)
+    assert np.min(x) == pytest.approx(-(c + (acc * h) ** 2 / (2 * schedule.swing_accel_mps2)), abs=1e-4)
+    rest = (t > 4.2) & (t < 5.8)  # between the passes
+    assert np.all(x[rest] == 0) and np.all(v[rest] == 0)
+    back = 10.0 - t
+    xb, vb, _, _ = baselines.ball_reference(back, params, schedule)
+    np.testing.assert_allclose(xb, x, atol=1e-6)  # the way back mirrors the way out
+    np.testing.assert_allclose(vb, -v, atol=1e-5)
+
+
+def test_sweep_tilt_cancels_the_plate_acceleration(ball_balance_env):
+    """``sweep_tilt_rad`` is minus the nominal plate centre's acceleration over g in the
+    plate frame (x outward, y = z cross x), from second differences of
+    ``nominal_plate_pos``; the schedule's radius is the scene's (the home point's 2.5 cm
+    sideways offset turns the acceleration by 0.04 rad, within the tolerance)."""
+    env, schedule = ball_balance_env, baselines.ClearSchedule()
+    params = env.default_params()
+    home = np.asarray(env.plate_home_pos)
+    assert np.hypot(home[0], home[1]) == pytest.approx(schedule.plate_radius_m, abs=1e-3)
+    dt = 1e-2  # float32 positions: rounding / dt^2 is 6e-4 m/s^2 here
+    for t in (0.5, 1.9, 2.5, 4.0, 5.0, 7.7):
+        pos = [np.asarray(env.nominal_plate_pos(jnp.asarray(t + k * dt), params), np.float64) for k in (-1, 0, 1)]
+        accel = (pos[0] - 2 * pos[1] + pos[2]) / dt**2
+        q1 = float(mjx_harvest.envs.ball_balance.sweep(jnp.asarray(t), params)[0])
+        x_axis, y_axis = np.array([np.cos(q1), -np.sin(q1), 0.0]), np.array([np.sin(q1), np.cos(q1), 0.0])
+        expected = -np.array([accel @ x_axis, accel @ y_axis]) / G
+        tilt = np.asarray(baselines.sweep_tilt_rad(jnp.asarray([t]), params, schedule))[0]
+        np.testing.assert_allclose(tilt, expected, atol=1e-3)
+
+
 def test_pd_clear_gets_the_ball_past_the_first_brick_pass(ball_balance_env, ball_balance_fns):
     """``pd_clear`` from two corner starts (+-0.1 m in x and y) through the way-out pass (a
     level plate touches the brick from 1.88 s to 3.13 s): the schedule pitches the far edge up
