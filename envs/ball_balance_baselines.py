@@ -195,11 +195,11 @@ def _swing(u: jax.Array, half: jax.Array, a_pass: float, a_swing: float):
     tau1 = jnp.sqrt(c / a_swing + turn**2 / 2)
     w = u - half
     z = jnp.maximum(2 * tau1 + turn - w, 0.0)  # time to the swing's end
-    passing, braking = u < half, (w >= 0) & (w < tau1 + turn)
+    passing, near = u < half, (w >= 0) & (w < tau1 + turn)  # near: the swing's part next to the pass
     offset = jnp.where(passing, c - a_pass * u**2 / 2,
-                       jnp.where(braking, -c - v * w + a_swing * w**2 / 2, -a_swing * z**2 / 2))
-    slope = jnp.where(passing, -a_pass * u, jnp.where(braking, -v + a_swing * w, a_swing * z))
-    curve = jnp.where(passing, -a_pass, jnp.where(braking, a_swing, jnp.where(z > 0, -a_swing, 0.0)))
+                       jnp.where(near, -c - v * w + a_swing * w**2 / 2, -a_swing * z**2 / 2))
+    slope = jnp.where(passing, -a_pass * u, jnp.where(near, -v + a_swing * w, a_swing * z))
+    curve = jnp.where(passing, -a_pass, jnp.where(near, a_swing, jnp.where(z > 0, -a_swing, 0.0)))
     return offset, slope, curve, passing
 
 
