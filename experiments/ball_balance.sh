@@ -22,4 +22,5 @@ python -m mjx_harvest train ball_balance --algo sac --preset "$PRESET" --eval-ev
   --total-env-steps "$RESIDUAL_STEPS" --override action_mode=wrist_residual \
   --config uniform_warmup=false init_alpha=0.005 bc_weight=1 --out "$RUNS/ball_balance_sac_residual"
 python -m mjx_harvest eval ball_balance --policy pd_baseline=pd pd_clear sac="$RUNS/ball_balance_sac" \
-  sac_osc="$RUNS/ball_balance_sac_osc" sac_residual="$RUNS/ball_balance_sac_residual" --episodes "$EPISODES"
+  sac_osc="$RUNS/ball_balance_sac_osc" sac_residual="$RUNS/ball_balance_sac_residual" --episodes "$EPISODES" \
+  --out benchmarks/results/ball_balance_table.json

@@ -5,6 +5,7 @@
 set -euo pipefail
 EPISODES=${EPISODES:-1000}
 BATCHES=${BATCHES:-"1024 4096 16384 65536"}
-python -m mjx_harvest eval harvest --policy osc gravity --episodes "$EPISODES"
+python -m mjx_harvest eval harvest --policy osc gravity --episodes "$EPISODES" \
+  --out benchmarks/results/harvest_table.json
 # shellcheck disable=SC2086
 python benchmarks/harvest_speed.py --batches $BATCHES

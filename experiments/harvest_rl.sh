@@ -15,4 +15,5 @@ for algo in sac ppo; do
 done
 python -m mjx_harvest eval harvest --episodes "$EPISODES" \
   --policy "osc_rl=$RUNS/osc_rl" "osc_rl_no_null=$RUNS/osc_rl_no_null" \
-  "osc_rl_ppo=$RUNS/osc_rl_ppo" "osc_rl_no_null_ppo=$RUNS/osc_rl_no_null_ppo"
+  "osc_rl_ppo=$RUNS/osc_rl_ppo" "osc_rl_no_null_ppo=$RUNS/osc_rl_no_null_ppo" \
+  --out benchmarks/results/harvest_table.json

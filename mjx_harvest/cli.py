@@ -29,7 +29,7 @@ from mjx_harvest.trainer import TrainingDiverged, export_run, plot_curves, train
 
 console = Console()
 
-# Per task: the table ``eval`` prints and writes to benchmarks/results/TASK_table.json.
+# Per task: the table ``eval`` prints and writes to runs/eval/TASK_table.json (or --out).
 TASK_TABLES = {"harvest": harvest_table.TABLE, "ball_balance": ball_balance_table.TABLE}
 
 
@@ -50,7 +50,8 @@ def evaluate(
       episodes: number of episodes, all run side by side in one batch.
       seed: PRNG seed of the episodes' layouts.
       override: task config overrides as key=value (e.g. n_branches=2 kp=50.0).
-      out: results JSON to write or update (default benchmarks/results/TASK_table.json).
+      out: results JSON to write or update (default runs/eval/TASK_table.json; the published tables are
+        benchmarks/results/TASK_table.json, which the experiments/ scripts name).
     """
     if episodes < 1:
         raise SystemExit(f"--episodes must be >= 1, got {episodes}")
@@ -64,7 +65,7 @@ def evaluate(
     enable_compile_cache()
     rows = _run_policies(task, overrides, chosen, episodes, seed, table.summarise)
     table.print(rows, console)
-    out = out or Path("benchmarks") / "results" / f"{task}_table.json"
+    out = out or Path("runs") / "eval" / f"{task}_table.json"
     training = {p.name: _training_row(p.training) for p in chosen if p.training}
     table.update(out, rows, episodes, training)
     console.print(f"wrote {out}")

@@ -12,10 +12,14 @@ from mjx_harvest.overrides import parse_overrides
 FAST = ("control_dt_s=0.02", "episode_s=0.2")
 
 
-def test_eval_writes_the_results_table(tmp_path):
-    out = tmp_path / "harvest_table.json"
+def test_eval_writes_the_results_table(tmp_path, monkeypatch):
+    """Without --out, eval updates runs/eval/TASK_table.json, never the published tables."""
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "runs" / "eval" / "harvest_table.json"
+    out.parent.mkdir(parents=True)
     out.write_text(json.dumps({"rows": {"osc_rl": {"score": 1.0}}}))  # a row of another method stays
-    cli.evaluate("harvest", policy=("osc", "gravity"), episodes=4, override=FAST, out=out)
+    cli.evaluate("harvest", policy=("osc", "gravity"), episodes=4, override=FAST)
+    assert not (tmp_path / "benchmarks").exists()
     result = json.loads(out.read_text())
     for key in ("device", "date", "commit", "command", "episodes", "rows"):
         assert key in result
