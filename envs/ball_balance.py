@@ -83,6 +83,7 @@ from mjx_harvest.env import State
 from mjx_harvest.mjx_env import MjxEnv
 from mjx_harvest.envs import ball_balance_baselines
 from mjx_harvest.envs import ball_balance_scene as scene
+from mjx_harvest.envs.ball_balance_sweep import sweep
 
 NUM_JOINTS = 7
 NUM_HELD = 5  # joints 1-5 under the PD law in wrist mode; 6 and 7 are the agent's
@@ -157,13 +158,6 @@ class BallBalanceParams:
     target_offset_m: jax.Array
     tau_null_scale_nm: jax.Array
     residual_scale: jax.Array
-
-
-def sweep(time_s: jax.Array, params: BallBalanceParams) -> tuple[jax.Array, jax.Array]:
-    """Joint 1's prescribed angle [rad] and rate [rad/s] at ``time_s``: a raised cosine."""
-    omega = 2 * jnp.pi / params.sweep_period_s
-    half = params.sweep_amplitude_rad / 2
-    return half * (1 - jnp.cos(omega * time_s)), half * omega * jnp.sin(omega * time_s)
 
 
 def _quat_rate(quat: jax.Array, omega: jax.Array) -> jax.Array:

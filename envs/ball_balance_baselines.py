@@ -84,6 +84,7 @@ import jax.numpy as jnp
 
 from mjx_harvest.env import State
 from mjx_harvest.envs.ball_balance_scene import HOLD_QPOS
+from mjx_harvest.envs.ball_balance_sweep import sweep, sweep_accel, sweep_angle_time_s
 from mjx_harvest.envs.harvest_baselines import Baseline
 
 GRAVITY_MPS2 = 9.81
@@ -151,13 +152,6 @@ class ClearSchedule(NamedTuple):
 CLEAR_GAINS = PDGains(tilt_per_m=9.0 / ROLL_ACCEL_PER_RAD, tilt_per_mps=6.0 / ROLL_ACCEL_PER_RAD)
 
 
-def sweep_angle_time_s(q1: jax.Array, params) -> jax.Array:
-    """Time [s] at which the way out of the sweep reaches joint 1 angle ``q1`` [rad]."""
-    amplitude = jnp.maximum(params.sweep_amplitude_rad, 1e-6)
-    phase = jnp.arccos(jnp.clip(1 - 2 * q1 / amplitude, -1.0, 1.0))
-    return phase * params.sweep_period_s / (2 * jnp.pi)
-
-
 def sweep_time_s(obs: jax.Array, params) -> jax.Array:
     """[B] the time on the sweep [s] from the observed plate quaternion and its rate: joint 1
     turns the plate about the world's -z, so q1 = -heading, and the sign of the world yaw
@@ -175,10 +169,8 @@ def sweep_tilt_rad(t: jax.Array, params, schedule: ClearSchedule) -> jax.Array:
     ``t`` [s]: the plate's centripetal r q1'^2 (toward the axis, -x) and tangential r q1''
     (toward -y while q1'' > 0) accelerations push the ball the other way, and a tilt by
     a / g pulls it back as hard (both scaled by the same 3/5 for a rolling shell)."""
-    omega = 2 * jnp.pi / params.sweep_period_s
-    half = params.sweep_amplitude_rad / 2
-    rate, accel = half * omega * jnp.sin(omega * t), half * omega**2 * jnp.cos(omega * t)
-    return schedule.plate_radius_m / GRAVITY_MPS2 * jnp.stack([rate**2, accel], axis=-1)
+    _, rate = sweep(t, params)
+    return schedule.plate_radius_m / GRAVITY_MPS2 * jnp.stack([rate**2, sweep_accel(t, params)], axis=-1)
 
 
 def _swing(u: jax.Array, half: jax.Array, a_pass: float, a_swing: float):
@@ -196,10 +188,10 @@ def _swing(u: jax.Array, half: jax.Array, a_pass: float, a_swing: float):
     w = u - half
     z = jnp.maximum(2 * tau1 + turn - w, 0.0)  # time to the swing's end
     passing, near = u < half, (w >= 0) & (w < tau1 + turn)  # near: the swing's part next to the pass
-    offset = jnp.where(passing, c - a_pass * u**2 / 2,
-                       jnp.where(near, -c - v * w + a_swing * w**2 / 2, -a_swing * z**2 / 2))
-    slope = jnp.where(passing, -a_pass * u, jnp.where(near, -v + a_swing * w, a_swing * z))
-    curve = jnp.where(passing, -a_pass, jnp.where(near, a_swing, jnp.where(z > 0, -a_swing, 0.0)))
+    phases = [passing, near]  # else the swing's far part, which ends at rest at 0 (z = 0 beyond)
+    offset = jnp.select(phases, [c - a_pass * u**2 / 2, -c - v * w + a_swing * w**2 / 2], -a_swing * z**2 / 2)
+    slope = jnp.select(phases, [-a_pass * u, -v + a_swing * w], a_swing * z)
+    curve = jnp.select(phases, [jnp.full_like(u, -a_pass), jnp.full_like(u, a_swing)], jnp.where(z > 0, -a_swing, 0.0))
     return offset, slope, curve, passing
 
 

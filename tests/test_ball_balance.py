@@ -17,6 +17,7 @@ from mjx_harvest.registry import make_config
 from mjx_harvest.envs import ball_balance_baselines as baselines
 from mjx_harvest.envs import ball_balance_scene as scene
 from mjx_harvest.envs import ball_balance_table
+from mjx_harvest.envs.ball_balance_sweep import sweep
 from mjx_harvest.evaluate import make_evaluate
 from mjx_harvest.wrappers import Batched
 
@@ -293,9 +294,9 @@ def test_pd_clear_reference_is_smooth_and_centred(ball_balance_env):
     -c at its edges moving at a h, at rest at 0 between the passes, never beyond
     -(c + (a h)^2 / (2 a_s))."""
     params, schedule = ball_balance_env.default_params(), baselines.ClearSchedule()
-    t = jnp.arange(0.0, 10.0, 1e-4)
-    x, v, a, passing = (np.asarray(f, np.float64) for f in baselines.ball_reference(t, params, schedule))
     dt = 1e-4
+    t = jnp.arange(0.0, 10.0, dt)
+    x, v, a, passing = (np.asarray(f, np.float64) for f in baselines.ball_reference(t, params, schedule))
     np.testing.assert_allclose(np.gradient(x, dt)[1:-1], v[1:-1], atol=2e-3)
     step = np.abs(np.diff(a)) > 1e-6
     smooth = ~np.concatenate([[True], step]) & ~np.concatenate([step, [True]])  # away from a's steps
@@ -330,7 +331,7 @@ def test_sweep_tilt_cancels_the_plate_acceleration(ball_balance_env):
     for t in (0.5, 1.9, 2.5, 4.0, 5.0, 7.7):
         pos = [np.asarray(env.nominal_plate_pos(jnp.asarray(t + k * dt), params), np.float64) for k in (-1, 0, 1)]
         accel = (pos[0] - 2 * pos[1] + pos[2]) / dt**2
-        q1 = float(mjx_harvest.envs.ball_balance.sweep(jnp.asarray(t), params)[0])
+        q1 = float(sweep(jnp.asarray(t), params)[0])
         x_axis, y_axis = np.array([np.cos(q1), -np.sin(q1), 0.0]), np.array([np.sin(q1), np.cos(q1), 0.0])
         expected = -np.array([accel @ x_axis, accel @ y_axis]) / G
         tilt = np.asarray(baselines.sweep_tilt_rad(jnp.asarray([t]), params, schedule))[0]
@@ -367,8 +368,8 @@ def test_residual_mode_at_zero_is_pd_clear(ball_balance_env, ball_balance_fns):
     """``action_mode="wrist_residual"`` with a = 0 replays the wrist mode driven by
     ``pd_clear``: the same states for 30 agent steps from the same reset, the effort metric
     being pd_clear's action's; a residual adds residual_scale (0.2) times itself, clipped to
-    [-1, 1]. The wrist mode's
-    baselines are not offered there (their actions would be added to pd_clear's)."""
+    [-1, 1]. The wrist mode's baselines are not offered there (their actions would be added
+    to pd_clear's)."""
     env, (reset, step) = ball_balance_env, ball_balance_fns
     residual = mjx_harvest.make("ball_balance", action_mode="wrist_residual")
     r_step = jax.jit(Batched(residual, 2).step)
