@@ -59,7 +59,7 @@ The control law around that reference (x_ref, v_ref, a_ref)::
     pitch = pitch_sweep - a_ref / (0.6 g) + tilt_per_m (x - x_ref) + tilt_per_mps (xdot - v_ref)
     roll  = roll_sweep + tilt_per_m y + tilt_per_mps ydot
     in the pass: pitch >= min_pitch_rad (0.034 rad), |roll| <= max_roll_rad (0.03 rad)
-    bound = max_tilt_rad (0.1 rad) min(1, t / start_ramp_s (0.6 s))
+    bound = max(max_tilt_rad (0.1 rad) min(1, t / start_ramp_s (0.6 s)), |sweep tilt| + 0.002)
     q_target = q_hold - clip((pitch, roll), +-bound); the inner PD as ``pd``
 
 with the outer loop at 3 rad/s, critically damped (tilt_per_m = 9 / (0.6 g), tilt_per_mps
@@ -69,8 +69,10 @@ asks; a rolled plate lowers a corner toward the brick; a fast pitch flings the b
 the rolling ball up), so the tilt is bounded, and at the start, where a ball may rest within
 a millimetre or two of an edge, the bound grows from 0 with the sweep time read from the
 observation (in the first two agent steps the yaw rate's sign still reads as the way back,
-t = T, so the bound is full there; it ramps from 0.03 s). Ramping over 0.3 s instead of 0.6
-lost 1 of 32 balls, starting at an edge.
+t = T, which the ramp reads as T - t) but never below the sweep's own feed-forward, which
+the ball needs from the first step. Ramping over 0.3 s instead of 0.6 lost 1 of 32 balls,
+starting at an edge; a ramp on t alone (full in the first two steps, and clipping the
+feed-forward) lost 1 to 2 of 64 balls per seed where this loses 0 to 1.
 
 An earlier schedule (rest point at -4 cm around each pass, thrown 9.5 cm out and back, no
 feed-forward of the sweep) kept the ball as well (253 of 256 CPU episodes) at 3.4 cm from
@@ -130,8 +132,9 @@ class ClearSchedule(NamedTuple):
     level plate touches the brick, the pitch-up margin on each side [s], the ball's
     acceleration toward -x in the pass [m/s^2], the pitch floor and roll bound in the pass
     [rad], the swing's acceleration [m/s^2], the plate centre's distance from joint 1's axis
-    [m], the tilt bound [rad] and its ramp from 0 at the start of the sweep [s], the
-    feed-forward's lead [s], and until when [s] and by what factor the outer loop's
+    [m], the tilt bound [rad], its ramp from 0 at the start of the sweep [s], how close to
+    T a misread start's sweep time comes [s] and the bound's margin over the sweep's
+    feed-forward tilt [rad], the feed-forward's lead [s], and until when [s] and by what factor the outer loop's
     bandwidth is raised at the start."""
 
     pass_q1_rad: tuple = (0.37, 0.83)
@@ -143,6 +146,8 @@ class ClearSchedule(NamedTuple):
     plate_radius_m: float = 0.659
     max_tilt_rad: float = 0.1
     start_ramp_s: float = 0.6
+    misread_s: float = 0.05
+    tilt_floor_rad: float = 0.002
     lead_s: float = 0.07
     start_s: float = 0.9
     start_boost: float = 1.5
@@ -208,6 +213,17 @@ def ball_reference(t: jax.Array, params, schedule: ClearSchedule):
     return offset, slope * jnp.sign(s) * jnp.where(back, -1.0, 1.0), curve, passing
 
 
+def tilt_bound_rad(t: jax.Array, sweep_tilt: jax.Array, params, schedule: ClearSchedule) -> jax.Array:
+    """The bound [B, 2] on pd_clear's (pitch, roll) [rad] at sweep time ``t`` [B] [s]:
+    ``max_tilt_rad`` ramped from 0 over ``start_ramp_s`` from the start of the sweep, and
+    never below the sweep's own feed-forward ``sweep_tilt`` [B, 2] plus ``tilt_floor_rad``.
+    In the first agent steps the sweep time reads as T (the yaw rate's sign still reads as
+    the way back), so a ``t`` within ``misread_s`` of T counts as T - t from the start."""
+    since = jnp.where(t > params.sweep_period_s - schedule.misread_s, params.sweep_period_s - t, t)
+    ramp = jnp.clip(since / jnp.maximum(schedule.start_ramp_s, 1e-6), 0.0, 1.0)[:, None]
+    return jnp.maximum(schedule.max_tilt_rad * ramp, jnp.abs(sweep_tilt) + schedule.tilt_floor_rad)
+
+
 def pd_clear_policy(gains: PDGains = CLEAR_GAINS, schedule: ClearSchedule = ClearSchedule()):
     """A batched policy: states [B] -> wrist actions [B, 2] of the scheduled cascade."""
 
@@ -225,8 +241,9 @@ def pd_clear_policy(gains: PDGains = CLEAR_GAINS, schedule: ClearSchedule = Clea
         pitch = jnp.where(passing, jnp.maximum(pitch, schedule.min_pitch_rad), pitch)
         roll = sweep_tilt[:, 1] + k_x * ball[:, 1] + k_v * ball_rate[:, 1]
         roll = jnp.where(passing, jnp.clip(roll, -schedule.max_roll_rad, schedule.max_roll_rad), roll)
-        bound = schedule.max_tilt_rad * jnp.clip(t / jnp.maximum(schedule.start_ramp_s, 1e-6), 0.0, 1.0)[:, None]
-        tilt = jnp.clip(jnp.stack([pitch, roll], axis=-1), -bound, bound)
+        tilt = jnp.stack([pitch, roll], axis=-1)
+        bound = tilt_bound_rad(t, sweep_tilt, state.params, schedule)
+        tilt = jnp.clip(tilt, -bound, bound)
         return _inner_loop(tilt, obs, gains, state.params)
 
     return policy

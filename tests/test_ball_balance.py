@@ -338,6 +338,20 @@ def test_sweep_tilt_cancels_the_plate_acceleration(ball_balance_env):
         np.testing.assert_allclose(tilt, expected, atol=1e-3)
 
 
+def test_pd_clear_tilt_bound_ramps_from_the_start_and_passes_the_feed_forward(ball_balance_env):
+    """``tilt_bound_rad`` by hand: 0.1 rad x t / 0.6 s on the way in (0.05 at 0.3 s, full
+    from 0.6 s), a misread start (t within 0.05 s of T = 10 s) ramped as T - t (0.1 x 0.02 /
+    0.6 at 9.98 s), and never below the sweep's feed-forward tilt plus 0.002 rad (0.016 rad of
+    roll at t = 0 gives a bound of 0.018 there, 0.2 rad of pitch one of 0.202)."""
+    params, schedule = ball_balance_env.default_params(), baselines.ClearSchedule()
+    t = jnp.array([0.0, 0.3, 0.6, 5.0, 9.98, 9.5])
+    sweep_tilt = jnp.array([[0.0, 0.016], [0.0, 0.0], [0.0, 0.0], [0.2, -0.12], [0.0, 0.0], [0.0, 0.0]])
+    bound = np.asarray(baselines.tilt_bound_rad(t, sweep_tilt, params, schedule))
+    misread = 0.1 * 0.02 / 0.6
+    expected = np.array([[0.002, 0.018], [0.05, 0.05], [0.1, 0.1], [0.202, 0.122], [misread, misread], [0.1, 0.1]])
+    np.testing.assert_allclose(bound, expected, atol=1e-5)
+
+
 def test_pd_clear_gets_the_ball_past_the_first_brick_pass(ball_balance_env, ball_balance_fns):
     """``pd_clear`` from two corner starts (+-0.1 m in x and y) through the way-out pass (a
     level plate touches the brick from 1.88 s to 3.13 s): the schedule pitches the far edge up
