@@ -171,7 +171,11 @@ def _train_with_progress(run_dir: RunDir, spec: RunSpec, resume: bool, checkpoin
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                TextColumn("{task.fields[status]}"))
     with Progress(*columns, console=console) as progress:
-        bar = progress.add_task("chunks (first one compiles)", total=None, status="")
+        bar = progress.add_task("compiling", total=None, status="")
+
+        def on_compiled(seconds: float) -> None:
+            progress.update(bar, description="chunks")
+            console.print(f"compiled in {seconds:.0f} s")
 
         def on_chunk(done: int, total: int, rows: list[dict]) -> None:
             finished = [r["episode_return"] for r in rows if r["episode_return"] is not None]
@@ -180,13 +184,13 @@ def _train_with_progress(run_dir: RunDir, spec: RunSpec, resume: bool, checkpoin
                 status += f"  return {sum(finished) / len(finished):.3f}"
             if "eval_score" in rows[0]:
                 status += f"  eval {sum(r['eval_score'] for r in rows) / len(rows):.3f}"
-            progress.update(bar, description="chunks", completed=done, total=total, status=status)
+            progress.update(bar, completed=done, total=total, status=status)
             if not console.is_terminal:  # a log file gets no live bar: one line per chunk instead
                 console.print(f"chunk {done}/{total} at {progress.tasks[bar].elapsed:.0f} s: {status}")
 
         try:
             return train_run(run_dir, spec, resume=resume, checkpoint_every=checkpoint_every,
-                             eval_every=eval_every, on_chunk=on_chunk)
+                             eval_every=eval_every, on_chunk=on_chunk, on_compiled=on_compiled)
         except KeyboardInterrupt:
             raise SystemExit(f"interrupted; continue from the last checkpoint with "
                              f"`mjx-harvest train --resume {run_dir.root}`") from None

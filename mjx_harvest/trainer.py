@@ -16,6 +16,7 @@ import json
 import math
 import time
 import warnings
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any, Callable
 
@@ -23,6 +24,7 @@ import jax
 import numpy as np
 
 from mjx_harvest import checkpoints, registry
+from mjx_harvest.agents import chunks
 from mjx_harvest.algorithms import get_algorithm
 from mjx_harvest.env import Env
 from mjx_harvest.export import export_policy
@@ -39,7 +41,8 @@ class TrainingDiverged(RuntimeError):
 
 @dataclasses.dataclass
 class Compiled:
-    """The jitted, seed-vmapped functions of one run."""
+    """The seed-vmapped programs of one run, compiled ahead of time (``compile_run``), and
+    the shapes of its train state."""
 
     env: Env
     init: Callable
@@ -47,30 +50,56 @@ class Compiled:
     rest_chunk: Callable | None
     evaluate: Callable
     lengths: list[int]
+    state_like: Any
+
+
+def build_run(spec: RunSpec) -> tuple[Env, chunks.Chunked]:
+    """The env and the chunked learner of ``spec``, nothing traced yet."""
+    env = registry.make(spec.task, **dataclasses.asdict(spec.task_config))
+    return env, get_algorithm(spec.algo).make_chunked(spec.algo_config, env)
+
+
+def state_like(spec: RunSpec, chunked: chunks.Chunked) -> Any:
+    """The shapes and dtypes of the run's train state [seeds, ...] (traced, not compiled)."""
+    return jax.eval_shape(jax.vmap(chunked.init), seed_keys(spec))
 
 
 def compile_run(spec: RunSpec) -> Compiled:
-    """Builds the env and the learner of ``spec`` and jits its vmapped functions."""
-    env = registry.make(spec.task, **dataclasses.asdict(spec.task_config))
-    chunked = get_algorithm(spec.algo).make_chunked(spec.algo_config, env)
+    """Builds the run of ``spec`` and compiles its seed-vmapped programs (init, chunk, the
+    shorter last chunk if any, evaluate): traced one after the other, then compiled side by
+    side in threads, XLA's compilation running outside the GIL (harvest PPO on two CPU
+    cores: 102 s instead of 155 s)."""
+    env, chunked = build_run(spec)
     lengths = chunked.chunk_lengths()
     rest = lengths[-1] if lengths[-1] != chunked.chunk_train_steps else None
-    return Compiled(env=env, init=jax.jit(jax.vmap(chunked.init)), chunk=jax.jit(jax.vmap(chunked.chunk)),
-                    rest_chunk=jax.jit(jax.vmap(chunked.make_chunk(rest))) if rest else None,
-                    evaluate=jax.jit(jax.vmap(chunked.evaluate)), lengths=lengths)
+    like = state_like(spec, chunked)
+    programs = {"init": (chunked.init, (seed_keys(spec),)), "chunk": (chunked.chunk, (like,)),
+                "evaluate": (chunked.evaluate, (like, eval_keys(spec)))}
+    if rest:
+        programs["rest_chunk"] = (chunked.make_chunk(rest), (like,))
+    lowered = {name: jax.jit(jax.vmap(fn)).lower(*args) for name, (fn, args) in programs.items()}
+    with ThreadPoolExecutor(len(lowered)) as pool:
+        executables = dict(zip(lowered, pool.map(lambda program: program.compile(), lowered.values())))
+    return Compiled(env=env, init=executables["init"], chunk=executables["chunk"],
+                    rest_chunk=executables.get("rest_chunk"), evaluate=executables["evaluate"], lengths=lengths,
+                    state_like=like)
 
 
 def seed_keys(spec: RunSpec) -> jax.Array:
-    """[seeds] PRNG keys of the run (``init``'s); evaluation uses keys split from them."""
+    """[seeds] PRNG keys of the run (``init``'s)."""
     return jax.random.split(jax.random.PRNGKey(spec.seed), spec.seeds)
+
+
+def eval_keys(spec: RunSpec) -> jax.Array:
+    """[seeds] PRNG keys of the evaluations, split from ``seed_keys``: every evaluation of a
+    run plays the same episodes."""
+    return jax.vmap(lambda k: jax.random.split(k)[1])(seed_keys(spec))
 
 
 def evaluate_seeds(spec: RunSpec, compiled: Compiled, state: Any) -> dict[str, np.ndarray]:
     """``eval_<name>``: [seeds] means over the evaluation episodes of every per-episode
-    total (``eval_score`` the return; ``eval_success`` the success rate of harvest, ...).
-    Every evaluation of a run plays the same episodes (the same keys)."""
-    eval_keys = jax.vmap(lambda k: jax.random.split(k)[1])(seed_keys(spec))
-    totals = jax.device_get(compiled.evaluate(state, eval_keys))
+    total (``eval_score`` the return; ``eval_success`` the success rate of harvest, ...)."""
+    totals = jax.device_get(compiled.evaluate(state, eval_keys(spec)))
     return {f"eval_{name}": np.asarray(v, dtype=float).mean(axis=-1) for name, v in totals.items()}
 
 
@@ -89,25 +118,26 @@ def check_finite(row: dict[str, np.ndarray], chunk: int, last_saved: int, run_di
 
 def _start(run_dir: RunDir, spec: RunSpec, compiled: Compiled, mgr, resume: bool) -> tuple[int, Any, float]:
     """``(chunks_done, state, wall_clock_s so far)`` of a fresh or resumed run."""
-    keys = seed_keys(spec)
     if resume:
-        done, state, progress = checkpoints.restore_latest(mgr, jax.eval_shape(compiled.init, keys))
+        done, state, progress = checkpoints.restore_latest(mgr, compiled.state_like)
         return done, state, progress["wall_clock_s"]
     if mgr.latest_step() is not None:
         raise FileExistsError(f"{run_dir.root} already holds a run with checkpoints: continue it with "
                               f"--resume {run_dir.root}, or choose another --out")
-    return 0, compiled.init(keys), 0.0
+    return 0, compiled.init(seed_keys(spec)), 0.0
 
 
 def train_run(run_dir: RunDir, spec: RunSpec | None = None, resume: bool = False, checkpoint_every: int = 1,
-              eval_every: int = 0, on_chunk: Callable[[int, int, list[dict]], None] | None = None) -> dict:
+              eval_every: int = 0, on_chunk: Callable[[int, int, list[dict]], None] | None = None,
+              on_compiled: Callable[[float], None] | None = None) -> dict:
     """Trains (or, with ``resume``, continues) the run in ``run_dir``; returns the summary.
 
     ``spec`` is required for a new run and read from ``run_dir`` on resume. Every
     ``eval_every`` chunks (0: never) and after the last one, the chunk's row gets the
     deterministic policy's evaluation (``evaluate_seeds``; its time counts in the wall
     clock), and the last one picks the exported seed. ``on_chunk(done, total, rows)`` is
-    called after every chunk with its JSON rows (for progress display).
+    called after every chunk with its JSON rows, ``on_compiled(seconds)`` once the programs
+    are compiled (for progress display).
     The summary (also ``RUN_DIR/summary.json``): per-seed ``eval_return``, the ``best_seed``
     whose policy was exported, ``wall_clock_s`` (compilation included, summed over resumes)
     and ``env_steps`` (per seed).
@@ -117,6 +147,8 @@ def train_run(run_dir: RunDir, spec: RunSpec | None = None, resume: bool = False
         run_dir.write_spec(spec)
     start = time.perf_counter()
     compiled = compile_run(spec)
+    if on_compiled is not None:
+        on_compiled(time.perf_counter() - start)
     mgr = checkpoints.manager(run_dir.checkpoints)
     try:
         state, wall_before, final_eval = _run_chunks(run_dir, spec, compiled, mgr, resume, checkpoint_every,
@@ -200,11 +232,11 @@ def export_run(run_dir: RunDir, seed: int | None = None) -> int:
         seed = json.loads(run_dir.summary.read_text())["best_seed"] if run_dir.summary.exists() else 0
     if not 0 <= seed < spec.seeds:
         raise ValueError(f"--seed must be in [0, {spec.seeds - 1}] for this {spec.seeds}-seed run, got {seed}")
-    compiled = compile_run(spec)
+    env, chunked = build_run(spec)
     mgr = checkpoints.manager(run_dir.checkpoints)
     try:
-        _, state, _ = checkpoints.restore_latest(mgr, jax.eval_shape(compiled.init, seed_keys(spec)))
+        _, state, _ = checkpoints.restore_latest(mgr, state_like(spec, chunked))
     finally:
         mgr.close()
-    export_seed(run_dir, spec, compiled.env, jax.tree.map(lambda x: x[seed], state), seed)
+    export_seed(run_dir, spec, env, jax.tree.map(lambda x: x[seed], state), seed)
     return seed

@@ -40,11 +40,10 @@ def stop_after(chunks: int):
 
 
 def latest_state(run_dir: RunDir, spec: RunSpec):
-    compiled = trainer.compile_run(spec)
-    like = jax.eval_shape(compiled.init, trainer.seed_keys(spec))
+    _, chunked = trainer.build_run(spec)
     mgr = checkpoints.manager(run_dir.checkpoints)
     try:
-        return checkpoints.restore_latest(mgr, like)
+        return checkpoints.restore_latest(mgr, trainer.state_like(spec, chunked))
     finally:
         mgr.close()
 
