@@ -134,8 +134,8 @@ class ClearSchedule(NamedTuple):
     [rad], the swing's acceleration [m/s^2], the plate centre's distance from joint 1's axis
     [m], the tilt bound [rad], its ramp from 0 at the start of the sweep [s], how close to
     T a misread start's sweep time comes [s] and the bound's margin over the sweep's
-    feed-forward tilt [rad], the feed-forward's lead [s], and until when [s] and by what factor the outer loop's
-    bandwidth is raised at the start."""
+    feed-forward tilt [rad], the feed-forward's lead [s], and until when [s] and by what
+    factor the outer loop's bandwidth is raised at the start."""
 
     pass_q1_rad: tuple = (0.37, 0.83)
     margin_s: float = 0.11
@@ -241,9 +241,8 @@ def pd_clear_policy(gains: PDGains = CLEAR_GAINS, schedule: ClearSchedule = Clea
         pitch = jnp.where(passing, jnp.maximum(pitch, schedule.min_pitch_rad), pitch)
         roll = sweep_tilt[:, 1] + k_x * ball[:, 1] + k_v * ball_rate[:, 1]
         roll = jnp.where(passing, jnp.clip(roll, -schedule.max_roll_rad, schedule.max_roll_rad), roll)
-        tilt = jnp.stack([pitch, roll], axis=-1)
         bound = tilt_bound_rad(t, sweep_tilt, state.params, schedule)
-        tilt = jnp.clip(tilt, -bound, bound)
+        tilt = jnp.clip(jnp.stack([pitch, roll], axis=-1), -bound, bound)
         return _inner_loop(tilt, obs, gains, state.params)
 
     return policy

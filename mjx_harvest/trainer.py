@@ -67,8 +67,7 @@ def state_like(spec: RunSpec, chunked: chunks.Chunked) -> Any:
 def compile_run(spec: RunSpec) -> Compiled:
     """Builds the run of ``spec`` and compiles its seed-vmapped programs (init, chunk, the
     shorter last chunk if any, evaluate): traced one after the other, then compiled side by
-    side in threads, XLA's compilation running outside the GIL (harvest PPO on two CPU
-    cores: 102 s instead of 155 s)."""
+    side in threads, XLA's compilation running outside the GIL."""
     env, chunked = build_run(spec)
     lengths = chunked.chunk_lengths()
     rest = lengths[-1] if lengths[-1] != chunked.chunk_train_steps else None
