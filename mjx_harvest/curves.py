@@ -7,6 +7,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.ticker import EngFormatter  # noqa: E402
 
 from mjx_harvest.metrics_log import read_rows  # noqa: E402
 
@@ -31,6 +32,7 @@ def plot_curves(rows: list[dict], path: Path, title: str = "", metrics: tuple[st
                 ax.plot(*zip(*points), label=f"seed {seed}")
         ax.set_title(name, fontsize=10)
         ax.set_xlabel("env steps")
+        ax.xaxis.set_major_formatter(EngFormatter(sep=""))  # 100k, not 100000 (the labels overlap)
         ax.grid(alpha=0.3)
     for ax in list(axes.flat)[len(names):]:
         ax.axis("off")
