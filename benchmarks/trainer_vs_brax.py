@@ -31,7 +31,8 @@ Measured per run:
 
 The JSON is written after every run. Per algorithm it holds each trainer's best run (the
 first to reach the target, else the best value); ``sweep`` holds every run with its curve.
-A run of other algorithms into the same ``--out`` keeps the algorithms it did not measure.
+A run of other algorithms into the same ``--out`` keeps the algorithms it did not measure,
+each with the provenance of the call that did (its ``measured``).
 """
 
 import dataclasses
@@ -325,9 +326,13 @@ def algo_summary(runs: list[Run], target: Target) -> dict:
 
 def results(header: dict, runs: list[Run], target: Target) -> dict:
     """The JSON: provenance, ``header``, an ``algo_summary`` per algorithm run so far and
-    every run under ``sweep``."""
+    every run under ``sweep``. Each summary also holds the call that measured it under
+    ``measured`` (provenance, budget, evaluation interval), which a later call for other
+    algorithms into the same file keeps while it rewrites the top level."""
+    measured = {**provenance(), "budget_s": header["budget_s"], "eval_every_env_steps": header["eval_every_env_steps"]}
     by_algo = {algo: [r for r in runs if r.algo == algo] for algo in ALGOS if any(r.algo == algo for r in runs)}
-    return {**provenance(), **header, **{algo: algo_summary(rs, target) for algo, rs in by_algo.items()},
+    return {**provenance(), **header,
+            **{algo: {**algo_summary(rs, target), "measured": measured} for algo, rs in by_algo.items()},
             "sweep": {algo: [r.to_json() for r in rs] for algo, rs in by_algo.items()}}
 
 

@@ -174,6 +174,7 @@ def test_main_runs_end_to_end_on_point_reach(shimmed, tmp_path):
     entry = result["sac"]
     assert entry["ours_time_to_target_s"] is None and entry["brax_time_to_target_s"] is None  # returns are < 0
     assert "brax did not reach" in entry["note"] and entry["num_envs"] == 8
+    assert entry["measured"]["budget_s"] == 120.0 and entry["measured"]["commit"] == result["commit"]
     for trainer in ("ours", "brax"):
         assert entry[f"{trainer}_env_steps_per_s"] > 0 and entry[f"{trainer}_best_score"] < 0
     runs = result["sweep"]["sac"]
@@ -181,3 +182,22 @@ def test_main_runs_end_to_end_on_point_reach(shimmed, tmp_path):
     assert all(r["stopped"] == "total_env_steps" and r["curve"][-1]["env_steps"] == 1536 for r in runs)
     with pytest.raises(SystemExit, match="target-metric"):  # harvest's success: point_reach has none
         trainer_vs_brax.main(task="point_reach", out=out)
+
+
+def test_a_later_call_keeps_the_algorithms_it_did_not_measure_with_their_provenance(tmp_path):
+    """The top level is the latest call's; an earlier algorithm keeps its summary, its sweep
+    and its ``measured`` (device, commit, budget of the call that measured it)."""
+    out = tmp_path / "trainer_vs_brax.json"
+    header = {"task": "harvest", "target": {"metric": "success", "threshold": 0.98}}
+    sac_measured = {"device": "H100", "commit": "aaa", "budget_s": 120.0}
+    out.write_text(json.dumps({**header, "commit": "aaa", "budget_s": 120.0,
+                               "sac": {"ours_best_success": 0.1, "measured": sac_measured},
+                               "sweep": {"sac": ["sac run"]}}))
+    later = {**header, "commit": "bbb", "budget_s": 215.0, "ppo": {"ours_best_success": 0.5, "measured": {}},
+             "sweep": {"ppo": ["ppo run"]}}
+    merged = trainer_vs_brax.merged_with_earlier(out, later)
+    assert (merged["commit"], merged["budget_s"]) == ("bbb", 215.0)
+    assert merged["sac"] == {"ours_best_success": 0.1, "measured": sac_measured}
+    assert merged["sweep"] == {"sac": ["sac run"], "ppo": ["ppo run"]}
+    other_target = {**later, "target": {"metric": "score", "threshold": 0.0}}
+    assert trainer_vs_brax.merged_with_earlier(out, other_target) == other_target
