@@ -17,7 +17,6 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from mjx_harvest import registry, train_presets
-from mjx_harvest.algorithms import get_algorithm
 from mjx_harvest.checkpoints import CheckpointError
 from mjx_harvest.compile_cache import enable_compile_cache
 from mjx_harvest.envs import ball_balance_table, harvest_table
@@ -160,9 +159,7 @@ def _new_spec(task, algo, seeds, seed, num_envs, total_env_steps, config, overri
         raise SystemExit(f"--seeds must be >= 1, got {seeds}")
     fields = {**train_presets.preset(task, algo, preset), **parse_overrides(config)}
     fields.update({k: v for k, v in (("num_envs", num_envs), ("total_env_steps", total_env_steps)) if v is not None})
-    algo_config = get_algorithm(algo).config_class().validated(**fields)
-    return RunSpec(task=task, task_config=registry.make_config(task, **parse_overrides(override)),
-                   algo=algo, algo_config=algo_config, seeds=seeds, seed=seed)
+    return RunSpec.new(task, algo, fields, parse_overrides(override), seeds, seed)
 
 
 def _train_with_progress(run_dir: RunDir, spec: RunSpec, resume: bool, checkpoint_every: int, eval_every: int) -> dict:

@@ -37,6 +37,15 @@ class RunSpec:
                 "seeds": self.seeds, "seed": self.seed}
 
     @classmethod
+    def new(cls, task: str, algo: str, algo_fields: dict, task_fields: dict, seeds: int = 1,
+            seed: int = 0) -> "RunSpec":
+        """The spec of ``algo`` on ``task`` with these config fields, every one checked
+        (a bad name or value raises ValueError naming it)."""
+        algo_config = get_algorithm(algo).config_class().validated(**algo_fields)
+        return cls(task=task, task_config=registry.make_config(task, **task_fields), algo=algo,
+                   algo_config=algo_config, seeds=seeds, seed=seed)
+
+    @classmethod
     def from_json(cls, data: dict) -> "RunSpec":
         """The spec ``to_json`` wrote, every config field checked again."""
         algo_class = get_algorithm(data["algo"]).config_class

@@ -22,9 +22,7 @@ PPO_SMALL = dict(num_envs=4, unroll_length=8, num_minibatches=2, update_epochs=1
 
 
 def spec_of(algo: str, fields: dict, task: str = "point_reach", seeds: int = 2, **task_overrides) -> RunSpec:
-    config = get_algorithm(algo).config_class().validated(**fields)
-    return RunSpec(task=task, task_config=registry.make_config(task, **task_overrides), algo=algo,
-                   algo_config=config, seeds=seeds, seed=3)
+    return RunSpec.new(task, algo, fields, task_overrides, seeds=seeds, seed=3)
 
 
 class Interrupt(Exception):
