@@ -64,21 +64,39 @@ def state_like(spec: RunSpec, chunked: chunks.Chunked) -> Any:
     return jax.eval_shape(jax.vmap(chunked.init), seed_keys(spec))
 
 
-def compile_run(spec: RunSpec) -> Compiled:
-    """Builds the run of ``spec`` and compiles its seed-vmapped programs (init, chunk, the
-    shorter last chunk if any, evaluate): traced one after the other, then compiled side by
-    side in threads, XLA's compilation running outside the GIL."""
+def trace_run(spec: RunSpec) -> tuple[Env, list[int], Any, dict[str, jax.stages.Traced]]:
+    """Builds the run of ``spec`` and traces its seed-vmapped programs one after the other:
+    (env, chunk lengths, the train state's shapes [seeds, ...], {name: traced program}) with
+    the programs ``init``, ``chunk``, ``evaluate`` and, where the last chunk is shorter,
+    ``rest_chunk``. The state's shapes are init's traced output, so init is traced once."""
     env, chunked = build_run(spec)
     lengths = chunked.chunk_lengths()
-    rest = lengths[-1] if lengths[-1] != chunked.chunk_train_steps else None
-    like = state_like(spec, chunked)
-    programs = {"init": (chunked.init, (seed_keys(spec),)), "chunk": (chunked.chunk, (like,)),
-                "evaluate": (chunked.evaluate, (like, eval_keys(spec)))}
-    if rest:
-        programs["rest_chunk"] = (chunked.make_chunk(rest), (like,))
-    lowered = {name: jax.jit(jax.vmap(fn)).lower(*args) for name, (fn, args) in programs.items()}
-    with ThreadPoolExecutor(len(lowered)) as pool:
-        executables = dict(zip(lowered, pool.map(lambda program: program.compile(), lowered.values())))
+    traced = {"init": trace_program(chunked.init, seed_keys(spec))}
+    like = traced["init"].out_info
+    later = {"chunk": (chunked.chunk, (like,)), "evaluate": (chunked.evaluate, (like, eval_keys(spec)))}
+    if lengths[-1] != chunked.chunk_train_steps:
+        later["rest_chunk"] = (chunked.make_chunk(lengths[-1]), (like,))
+    traced.update({name: trace_program(program, *args) for name, (program, args) in later.items()})
+    return env, lengths, like, traced
+
+
+def trace_program(program: Callable, *args: Any) -> jax.stages.Traced:
+    """``program`` vmapped over seeds and traced for ``args`` [seeds, ...] (not lowered)."""
+    return jax.jit(jax.vmap(program)).trace(*args)
+
+
+def compile_programs(lowered: dict[str, jax.stages.Lowered], workers: int | None = None) -> dict[str, Any]:
+    """{name: executable}: the programs compiled side by side in ``workers`` threads (default
+    one per program; 1: one after the other), XLA's compilation running outside the GIL."""
+    with ThreadPoolExecutor(workers or len(lowered)) as pool:
+        return dict(zip(lowered, pool.map(lambda program: program.compile(), lowered.values())))
+
+
+def compile_run(spec: RunSpec) -> Compiled:
+    """The run of ``spec`` with its programs traced and lowered one after the other, then
+    compiled in parallel (``compile_programs``)."""
+    env, lengths, like, traced = trace_run(spec)
+    executables = compile_programs({name: program.lower() for name, program in traced.items()})
     return Compiled(env=env, init=executables["init"], chunk=executables["chunk"],
                     rest_chunk=executables.get("rest_chunk"), evaluate=executables["evaluate"], lengths=lengths,
                     state_like=like)
