@@ -7,8 +7,8 @@ each mode runs in a fresh Python process without the persistent compilation cach
 neither finds a program already compiled. Per mode it reports ``trace_s`` (building the
 run and tracing its programs to jaxprs), ``lower_s`` (lowering them to StableHLO, also per
 program), both serial in either mode, and ``compile_s`` (XLA compilation), in serial mode
-also per program; ``speedup`` is serial over parallel
-``compile_s``. Prints a table and writes ``benchmarks/results/compile_time.json``.
+also per program; ``speedup`` is serial over parallel ``compile_s``. Prints a table and
+writes ``benchmarks/results/compile_time.json``.
 
     python benchmarks/compile_time.py --task harvest --algo ppo --preset gpu
 """
@@ -77,6 +77,7 @@ def measure_in_subprocess(task: str, algo: str, preset: str, config: tuple[str, 
 
 
 def print_table(console: Console, rows: list[dict], title: str) -> None:
+    """One row per mode, times in seconds."""
     table = Table(title=title)
     for col in ("mode", "trace s", "lower s", "compile s", "compile s per program"):
         table.add_column(col, justify="right")

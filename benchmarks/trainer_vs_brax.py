@@ -329,9 +329,10 @@ def results(header: dict, runs: list[Run], target: Target) -> dict:
     every run under ``sweep``. Each summary also holds the call that measured it under
     ``measured`` (provenance, budget, evaluation interval), which a later call for other
     algorithms into the same file keeps while it rewrites the top level."""
-    measured = {**provenance(), "budget_s": header["budget_s"], "eval_every_env_steps": header["eval_every_env_steps"]}
+    call = provenance()
+    measured = {**call, "budget_s": header["budget_s"], "eval_every_env_steps": header["eval_every_env_steps"]}
     by_algo = {algo: [r for r in runs if r.algo == algo] for algo in ALGOS if any(r.algo == algo for r in runs)}
-    return {**provenance(), **header,
+    return {**call, **header,
             **{algo: {**algo_summary(rs, target), "measured": measured} for algo, rs in by_algo.items()},
             "sweep": {algo: [r.to_json() for r in rs] for algo, rs in by_algo.items()}}
 
