@@ -24,7 +24,10 @@ time_s: seconds of this step before the episode ended; energy_j: the mechanical 
 motors spend, sum_n |tau_n qdot_n| integrated over the 1 ms steps. Eq. 7 writes the power
 without the absolute value; we count negative work as no gain (the FR3's drives do not
 recuperate), so that lowering the arm is not rewarded, which also matches the magnitude of
-the paper's energies. collision and success: 1 in the step where they happen. The defaults (k_t 0.3 /s, k_e 0.034 /J, r_c 4.7,
+the paper's energies. collision and success: 1 in the step where they happen. Beside them, ``collision_<kind>``
+for each of ``harvest_scene.COLLISION_KINDS`` (self, floor, stem, branch, leaf): 1 in the
+step of the collision for every kind the robot touched at its first penetrating contact, so
+an evaluation can say what the failures hit. The defaults (k_t 0.3 /s, k_e 0.034 /J, r_c 4.7,
 r_s 2.3) are the constants that the paper's Table I pins down (DESIGN.md §3.1).
 """
 
@@ -116,6 +119,7 @@ class HarvestEnv(MjxEnv):
         self.tcp_site = mujoco.mj_name2id(self.mj_model, mujoco.mjtObj.mjOBJ_SITE, scene.TCP_SITE)
         self.torque_limit_nm = np.asarray(self.mj_model.actuator_ctrlrange[:, 1])
         self.home_qpos = np.asarray(HOME_QPOS)
+        self.geom_kinds = scene.geom_kinds(self.mj_model)
 
     def default_params(self) -> HarvestParams:
         return traced_defaults(HarvestParams, self.config)
@@ -139,7 +143,7 @@ class HarvestEnv(MjxEnv):
         info = {"key": key, "fruit_pos": layout.fruit_pos, "steps": jnp.zeros((), jnp.int32),
                 "truncated": zero}
         metrics = {"time_s": zero, "energy_j": zero, "collision": zero, "success": zero,
-                   "nan_action": zero}
+                   "nan_action": zero, **self._collision_kinds(jnp.zeros(len(scene.COLLISION_KINDS)))}
         return State(data=data, obs=self._observe(data, layout.fruit_pos), reward=zero,
                      done=zero, metrics=metrics, info=info, params=params)
 
@@ -184,6 +188,17 @@ class HarvestEnv(MjxEnv):
         angle = jnp.arctan2(jnp.linalg.norm(jnp.cross(pointing, to_fruit)), pointing @ to_fruit)
         return jnp.concatenate([jnp.sin(q), jnp.cos(q), qd, jnp.linalg.norm(to_fruit)[None], angle[None]])
 
+    def _touched_kinds(self, data: mjx.Data) -> jax.Array:
+        """[len(COLLISION_KINDS)] 1 for each kind of penetrating contact in ``data``."""
+        contact = data._impl.contact
+        pair_kind = jnp.max(jnp.asarray(self.geom_kinds)[contact.geom], axis=-1)
+        kinds = jnp.arange(len(scene.COLLISION_KINDS))
+        return jnp.any((contact.dist < 0)[:, None] & (pair_kind[:, None] == kinds), axis=0).astype(jnp.float32)
+
+    @staticmethod
+    def _collision_kinds(kinds: jax.Array) -> dict[str, jax.Array]:
+        return {f"collision_{name}": kinds[i] for i, name in enumerate(scene.COLLISION_KINDS)}
+
     def osc_targets(self, action: jax.Array, fruit_pos: jax.Array, params: HarvestParams):
         """OSC target x_des [3] (m) and null-space torques [nv] (N m) from ``action``."""
         x_des = fruit_pos + action[:3] * params.target_offset_m
@@ -209,27 +224,29 @@ class HarvestEnv(MjxEnv):
         dt = self.physics_dt_s
 
         def substep(carry, _):
-            data, time_s, energy_j, success, collision = carry
+            data, time_s, energy_j, success, collision, kinds = carry
             live = (success + collision) == 0
             data, tau = self._physics_step(data, x_des, tau_null, params)
             reached = jnp.linalg.norm(data.site_xpos[self.tcp_site] - fruit) < params.harvest_radius_m
-            touching = jnp.any(data._impl.contact.dist < 0)
+            touched = self._touched_kinds(data)
+            crash = live * (1 - reached)
             return (
                 data,
                 time_s + live * dt,
                 energy_j + live * dt * jnp.sum(jnp.abs(tau * data.qvel[:NUM_JOINTS])),
                 jnp.maximum(success, live * reached),
-                jnp.maximum(collision, live * touching * (1 - reached)),
+                jnp.maximum(collision, crash * jnp.max(touched)),
+                jnp.maximum(kinds, crash * touched),
             ), None
 
         zero = jnp.zeros(())
-        carry = (state.data, zero, zero, zero, zero)
-        (data, time_s, energy_j, success, collision), _ = jax.lax.scan(substep, carry, None, self.substeps)
+        carry = (state.data, zero, zero, zero, zero, jnp.zeros(len(scene.COLLISION_KINDS)))
+        (data, time_s, energy_j, success, collision, kinds), _ = jax.lax.scan(substep, carry, None, self.substeps)
         steps = state.info["steps"] + 1
         truncated = ((steps >= self._episode_steps) & (success + collision == 0)).astype(jnp.float32)
         reward = (-params.k_t * time_s - params.k_e * energy_j - params.r_c * collision + params.r_s * success)
         metrics = {"time_s": time_s, "energy_j": energy_j, "collision": collision, "success": success,
-                   "nan_action": nan_action.astype(jnp.float32)}
+                   "nan_action": nan_action.astype(jnp.float32), **self._collision_kinds(kinds)}
         info = {**state.info, "steps": steps, "truncated": truncated}
         done = jnp.maximum(jnp.maximum(success, collision), truncated)
         return state.replace(data=data, obs=self._observe(data, fruit), reward=reward, done=done,

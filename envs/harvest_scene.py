@@ -28,6 +28,8 @@ STEM_TILT_RAD = 0.8
 # Robot geoms (first collision geom of each body) checked against each other.
 SELF_COLLISION_BODIES = (("hand", "fr3_link7", "fr3_link6"), ("fr3_link0", "fr3_link1", "fr3_link2"))
 ROBOT_BITS = dict(contype=1, conaffinity=2)
+# What a collision is counted as, by the geom the robot touches; a robot-robot pair is "self".
+COLLISION_KINDS = ("self", "floor", "stem", "branch", "leaf")
 SCENE_BITS = dict(contype=2, conaffinity=1)
 
 
@@ -97,6 +99,22 @@ def build_model(n_branches: int, n_leaves: int) -> mujoco.MjModel:
     if list(model.body_mocapid[bodies]) != list(range(len(bodies))):
         raise RuntimeError("mocap bodies are not in sample_layout's order")
     return model
+
+
+def geom_kinds(model: mujoco.MjModel) -> np.ndarray:
+    """[ngeom] int, the index in ``COLLISION_KINDS`` of each geom: the scene's by name
+    (branch 0 is the fruit's stem), every robot geom 0 ("self"). A contact pair counts as
+    the larger of its two geoms' kinds."""
+    kinds = np.zeros(model.ngeom, np.int32)
+    for i in range(model.ngeom):
+        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, i) or ""
+        if name == "floor":
+            kinds[i] = COLLISION_KINDS.index("floor")
+        elif name == "branch0":
+            kinds[i] = COLLISION_KINDS.index("stem")
+        elif name.startswith(("branch", "leaf")):
+            kinds[i] = COLLISION_KINDS.index(name.rstrip("0123456789"))
+    return kinds
 
 
 @struct.dataclass

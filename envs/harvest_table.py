@@ -3,6 +3,7 @@
 import jax
 import numpy as np
 
+from mjx_harvest.envs.harvest_scene import COLLISION_KINDS
 from mjx_harvest.results_table import ResultsTable
 
 # The paper's Table I: score, energy [J], time [s], success rate, collision rate.
@@ -27,6 +28,8 @@ def summarise(totals: dict[str, jax.Array]) -> dict[str, float]:
         "time_s": float(t["time_s"].mean()),
         "success_rate": float((t["success"] > 0).mean()),
         "collision_rate": float((t["collision"] > 0).mean()),
+        # The share of episodes that ended touching each kind (one collision may touch two).
+        "collision_rate_by_kind": {k: float((t[f"collision_{k}"] > 0).mean()) for k in COLLISION_KINDS},
         "nan_action_episodes": int((t["nan_action"] > 0).sum()),
         "episodes": int(t["score"].size),
     }

@@ -2,11 +2,12 @@
 
 import jax
 import jax.numpy as jnp
+import mujoco
 import numpy as np
 import pytest
 
 import mjx_harvest
-from mjx_harvest.envs import harvest_scene
+from mjx_harvest.envs import harvest_scene, harvest_table
 from mjx_harvest.envs.harvest import START_CLEARANCE_M
 from mjx_harvest.wrappers import Batched
 
@@ -82,16 +83,34 @@ def test_harvest_ends_the_episode_with_the_success_reward(harvest_env, harvest_f
     np.testing.assert_allclose(float(after.metrics["time_s"]), 0.001, rtol=1e-5)
 
 
-def test_collision_ends_the_episode_with_the_penalty(harvest_env, harvest_fns):
+def _with_obstacle_in_the_palm(env, state, mocap_row: int):
+    """``state`` with the obstacle of ``mocap_row`` moved into the hand's palm."""
+    hand = state.data.site_xpos[env.tcp_site]
+    mocap = state.data.mocap_pos.at[mocap_row].set(hand + jnp.array([0.0, 0.0, 0.07]))
+    return state.replace(data=state.data.replace(mocap_pos=mocap))
+
+
+def _c_mujoco_touched_kinds(env, state) -> set[str]:
+    """The kinds of C MuJoCo's penetrating contacts in ``state``'s configuration."""
+    d = mujoco.MjData(env.mj_model)
+    d.qpos[:], d.mocap_pos[:], d.mocap_quat[:] = (np.asarray(x) for x in (
+        state.data.qpos, state.data.mocap_pos, state.data.mocap_quat))
+    mujoco.mj_forward(env.mj_model, d)
+    return {harvest_scene.COLLISION_KINDS[max(env.geom_kinds[c.geom])] for c in d.contact[:d.ncon] if c.dist < 0}
+
+
+@pytest.mark.parametrize("row, kind", [(1, "stem"), (2, "branch"), (4, "leaf")])
+def test_collision_ends_the_episode_with_the_penalty_and_names_what_was_hit(harvest_env, harvest_fns, row, kind):
     reset, step = harvest_fns
-    state = reset(jax.random.PRNGKey(4))
-    hand = state.data.site_xpos[harvest_env.tcp_site]
-    leaf = 1 + harvest_env.config.n_branches  # first leaf's mocap row
-    mocap = state.data.mocap_pos.at[leaf].set(hand + jnp.array([0.0, 0.0, 0.07]))  # in the palm
-    after = step(state.replace(data=state.data.replace(mocap_pos=mocap)), jnp.zeros(10))
+    assert harvest_env.config.n_branches == 3  # rows: fruit, stem, 2 branches, leaves
+    state = _with_obstacle_in_the_palm(harvest_env, reset(jax.random.PRNGKey(4)), row)
+    assert _c_mujoco_touched_kinds(harvest_env, state) == {kind}
+    after = step(state, jnp.zeros(10))
     assert float(after.metrics["collision"]) == 1 and float(after.done) == 1
     assert float(after.metrics["success"]) == 0
     assert float(after.reward) < -4.7 + 1e-3
+    hit = {k for k in harvest_scene.COLLISION_KINDS if float(after.metrics[f"collision_{k}"]) == 1}
+    assert hit == {kind}
 
 
 def test_layouts_leave_the_start_pose_clear(harvest_env):
@@ -157,3 +176,15 @@ def test_bad_config_names_the_field(overrides, message):
 def test_unknown_task_lists_the_registered_ones():
     with pytest.raises(ValueError, match="registered tasks: ball_balance, harvest, point_reach"):
         mjx_harvest.make("harvset")
+
+
+def test_table_row_counts_collisions_by_kind():
+    """Four episodes, by hand: two collided, one touching a leaf and a branch at once."""
+    totals = {k: np.zeros(4) for k in ("score", "time_s", "energy_j", "success", "nan_action")}
+    totals |= {f"collision_{k}": np.zeros(4) for k in harvest_scene.COLLISION_KINDS}
+    totals["collision"] = np.array([1.0, 1.0, 0.0, 0.0])
+    totals["collision_leaf"] = np.array([1.0, 0.0, 0.0, 0.0])
+    totals["collision_branch"] = np.array([1.0, 1.0, 0.0, 0.0])
+    row = harvest_table.summarise(totals)
+    assert row["collision_rate"] == 0.5
+    assert row["collision_rate_by_kind"] == {"self": 0.0, "floor": 0.0, "stem": 0.0, "branch": 0.5, "leaf": 0.25}
