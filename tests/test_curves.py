@@ -3,7 +3,7 @@
 import matplotlib.image
 import pytest
 
-from mjx_harvest.curves import plot_curves
+from mjx_harvest.curves import curves_figure, plot_curves
 
 ROWS = [{"chunk": c, "seed": s, "env_steps": 100 * c, "wall_clock_s": 1.0 * c, "episode_return": c + s,
          "alpha": 0.5 ** c, "eval_score": None if c % 2 else 2.0 * c} for c in range(4) for s in range(2)]
@@ -25,3 +25,13 @@ def test_every_metric_by_default_and_only_the_chosen_ones_on_request(tmp_path):
 def test_a_metric_the_run_lacks_names_the_choices(tmp_path):
     with pytest.raises(ValueError, match="no metric eval_success in this run; choose from alpha, episode_return"):
         plot_curves(ROWS, tmp_path / "x.png", metrics=("eval_success",))
+
+
+def test_a_metric_logged_once_shows_on_the_training_runs_axis():
+    rows = [{**r, "eval_success": 0.5 if r["chunk"] == 3 else None} for r in ROWS]
+    fig = curves_figure(rows, metrics=("episode_return", "eval_success"))
+    returns, success = fig.axes[:2]
+    (point, _) = success.lines  # one per seed
+    assert list(point.get_xdata()) == [300] and point.get_marker() == "o"
+    assert success.get_xlim() == returns.get_xlim() and returns.get_xlim()[0] <= 0 < 300 <= returns.get_xlim()[1]
+    matplotlib.pyplot.close(fig)
