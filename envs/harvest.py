@@ -3,7 +3,10 @@
 Every agent period (0.5 s) the agent chooses the OSC target and the null-space torques; the
 OSC runs at 1 kHz in each 1 ms physics step. The episode ends on harvest (the hand's tool
 point within ``harvest_radius_m`` of the fruit's centre), on a collision of the robot with
-a branch, a leaf, the floor or itself, or after 10 s.
+a branch, a leaf, the floor or itself, or after 10 s. With ``end_on_collision=False`` a
+collision does not end it, as in the paper ("Each episode ends after 10 seconds or when the
+robot harvests its objective"): the first contact is penalised and counted once, and the
+episode goes on, so one episode can count both a collision and a harvest.
 
 Observation, 23 numbers: sin q (7), cos q (7), qdot (7) [rad/s], the distance from the tool
 point to the fruit [m], and the angle [rad] between the hand's pointing axis and the line
@@ -60,6 +63,7 @@ class HarvestConfig(TaskConfig):
     control_dt_s: float = 0.5
     episode_s: float = 10.0
     null_space: bool = True
+    end_on_collision: bool = True  # False: only a harvest or the time limit ends an episode
     coriolis: bool = False
     n_branches: int = 3
     n_leaves: int = 4
@@ -141,7 +145,7 @@ class HarvestEnv(MjxEnv):
         layout, data = self._clear_layout(k_layout, blank)
         zero = jnp.zeros(())
         info = {"key": key, "fruit_pos": layout.fruit_pos, "steps": jnp.zeros((), jnp.int32),
-                "truncated": zero}
+                "truncated": zero, "collided": zero}
         metrics = {"time_s": zero, "energy_j": zero, "collision": zero, "success": zero,
                    "nan_action": zero, **self._collision_kinds(jnp.zeros(len(scene.COLLISION_KINDS)))}
         return State(data=data, obs=self._observe(data, layout.fruit_pos), reward=zero,
@@ -223,13 +227,16 @@ class HarvestEnv(MjxEnv):
         x_des, tau_null = self.osc_targets(action, fruit, params)
         dt = self.physics_dt_s
 
+        collided_before = state.info["collided"]
+        end_on_collision = float(self.config.end_on_collision)
+
         def substep(carry, _):
             data, time_s, energy_j, success, collision, kinds = carry
-            live = (success + collision) == 0
+            live = (success + end_on_collision * collision) == 0
             data, tau = self._physics_step(data, x_des, tau_null, params)
             reached = jnp.linalg.norm(data.site_xpos[self.tcp_site] - fruit) < params.harvest_radius_m
             touched = self._touched_kinds(data)
-            crash = live * (1 - reached)
+            crash = live * (1 - reached) * (1 - jnp.maximum(collided_before, collision))  # the first contact
             return (
                 data,
                 time_s + live * dt,
@@ -243,12 +250,14 @@ class HarvestEnv(MjxEnv):
         carry = (state.data, zero, zero, zero, zero, jnp.zeros(len(scene.COLLISION_KINDS)))
         (data, time_s, energy_j, success, collision, kinds), _ = jax.lax.scan(substep, carry, None, self.substeps)
         steps = state.info["steps"] + 1
-        truncated = ((steps >= self._episode_steps) & (success + collision == 0)).astype(jnp.float32)
+        ended = jnp.maximum(success, end_on_collision * collision)
+        truncated = ((steps >= self._episode_steps) & (ended == 0)).astype(jnp.float32)
         reward = (-params.k_t * time_s - params.k_e * energy_j - params.r_c * collision + params.r_s * success)
         metrics = {"time_s": time_s, "energy_j": energy_j, "collision": collision, "success": success,
                    "nan_action": nan_action.astype(jnp.float32), **self._collision_kinds(kinds)}
-        info = {**state.info, "steps": steps, "truncated": truncated}
-        done = jnp.maximum(jnp.maximum(success, collision), truncated)
+        info = {**state.info, "steps": steps, "truncated": truncated,
+                "collided": jnp.maximum(collided_before, collision)}
+        done = jnp.maximum(ended, truncated)
         return state.replace(data=data, obs=self._observe(data, fruit), reward=reward, done=done,
                              metrics=metrics, info=info)
 

@@ -113,6 +113,24 @@ def test_collision_ends_the_episode_with_the_penalty_and_names_what_was_hit(harv
     assert hit == {kind}
 
 
+def test_without_end_on_collision_the_first_contact_is_penalised_once_and_a_harvest_can_follow(harvest_env):
+    c = harvest_env.config
+    env = mjx_harvest.make("harvest", end_on_collision=False, control_dt_s=c.control_dt_s, episode_s=c.episode_s)
+    reset, step = jax.jit(env.reset), jax.jit(env.step)
+    state = _with_obstacle_in_the_palm(env, reset(jax.random.PRNGKey(4)), 4)  # a leaf
+    hit = step(state, jnp.zeros(10))
+    assert float(hit.metrics["collision"]) == 1 and float(hit.metrics["collision_leaf"]) == 1
+    assert float(hit.done) == 0 and float(hit.reward) < -4.7 + 1e-3
+    still_touching = step(hit, jnp.zeros(10))
+    assert float(still_touching.metrics["collision"]) == 0 and float(still_touching.metrics["collision_leaf"]) == 0
+    assert float(still_touching.done) == 0 and float(still_touching.reward) > -1.0
+    fruit_at_hand = still_touching.replace(info={**still_touching.info,
+                                                 "fruit_pos": still_touching.data.site_xpos[env.tcp_site]})
+    harvested = step(fruit_at_hand, jnp.zeros(10))
+    assert float(harvested.metrics["success"]) == 1 and float(harvested.done) == 1
+    assert float(harvested.metrics["collision"]) == 0
+
+
 def test_layouts_leave_the_start_pose_clear(harvest_env):
     states = jax.jit(Batched(harvest_env, 16).reset)(jax.random.PRNGKey(5))
     min_dist = np.asarray(states.data._impl.contact.dist).min(axis=1)
