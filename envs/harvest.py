@@ -27,11 +27,12 @@ time_s: seconds of this step before the episode ended; energy_j: the mechanical 
 motors spend, sum_n |tau_n qdot_n| integrated over the 1 ms steps. Eq. 7 writes the power
 without the absolute value; we count negative work as no gain (the FR3's drives do not
 recuperate), so that lowering the arm is not rewarded, which also matches the magnitude of
-the paper's energies. collision and success: 1 in the step where they happen. Beside them, ``collision_<kind>``
-for each of ``harvest_scene.COLLISION_KINDS`` (self, floor, stem, branch, leaf): 1 in the
-step of the collision for every kind the robot touched at its first penetrating contact, so
-an evaluation can say what the failures hit. The defaults (k_t 0.3 /s, k_e 0.034 /J, r_c 4.7,
-r_s 2.3) are the constants that the paper's Table I pins down (DESIGN.md §3.1).
+the paper's energies. collision and success: 1 in the step where they happen. Beside
+them, ``collision_<kind>`` for each of ``harvest_scene.COLLISION_KINDS`` (self, floor,
+stem, branch, leaf): 1 in the step of the collision for every kind the robot touched at
+its first penetrating contact, so an evaluation can say what the failures hit. The
+defaults (k_t 0.3 /s, k_e 0.034 /J, r_c 4.7, r_s 2.3) are the constants that the paper's
+Table I pins down (DESIGN.md §3.1).
 """
 
 import dataclasses

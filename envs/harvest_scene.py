@@ -28,9 +28,9 @@ STEM_TILT_RAD = 0.8
 # Robot geoms (first collision geom of each body) checked against each other.
 SELF_COLLISION_BODIES = (("hand", "fr3_link7", "fr3_link6"), ("fr3_link0", "fr3_link1", "fr3_link2"))
 ROBOT_BITS = dict(contype=1, conaffinity=2)
+SCENE_BITS = dict(contype=2, conaffinity=1)
 # What a collision is counted as, by the geom the robot touches; a robot-robot pair is "self".
 COLLISION_KINDS = ("self", "floor", "stem", "branch", "leaf")
-SCENE_BITS = dict(contype=2, conaffinity=1)
 
 
 def _add_hand(spec: mujoco.MjSpec) -> None:
@@ -108,12 +108,9 @@ def geom_kinds(model: mujoco.MjModel) -> np.ndarray:
     kinds = np.zeros(model.ngeom, np.int32)
     for i in range(model.ngeom):
         name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, i) or ""
-        if name == "floor":
-            kinds[i] = COLLISION_KINDS.index("floor")
-        elif name == "branch0":
-            kinds[i] = COLLISION_KINDS.index("stem")
-        elif name.startswith(("branch", "leaf")):
-            kinds[i] = COLLISION_KINDS.index(name.rstrip("0123456789"))
+        kind = "stem" if name == "branch0" else name.rstrip("0123456789")  # floor, branch3, leaf0
+        if kind in COLLISION_KINDS[1:]:
+            kinds[i] = COLLISION_KINDS.index(kind)
     return kinds
 
 

@@ -28,7 +28,7 @@ def summarise(totals: dict[str, jax.Array]) -> dict[str, float]:
         "time_s": float(t["time_s"].mean()),
         "success_rate": float((t["success"] > 0).mean()),
         "collision_rate": float((t["collision"] > 0).mean()),
-        # The share of episodes that ended touching each kind (one collision may touch two).
+        # The share of episodes whose first collision touched each kind (one contact may touch two).
         "collision_rate_by_kind": {k: float((t[f"collision_{k}"] > 0).mean()) for k in COLLISION_KINDS},
         "nan_action_episodes": int((t["nan_action"] > 0).sum()),
         "episodes": int(t["score"].size),
