@@ -165,7 +165,9 @@ class HarvestEnv(MjxEnv):
         """A layout whose obstacles keep ``START_CLEARANCE_M`` from the robot at its start.
 
         Draws up to ``MAX_LAYOUT_TRIES`` layouts and keeps the first clear one (the last
-        one if none is, which then shows as an early collision).
+        one if none is, which then shows as an early collision). The first draw is the
+        loop's first pass, from a zero placeholder, so that a program holds one copy of
+        ``mjx.forward`` (its collision detection is most of what a reset costs to compile).
         """
 
         def clear(data):
@@ -173,16 +175,16 @@ class HarvestEnv(MjxEnv):
 
         def cond(carry):
             tries, _, _, data = carry
-            return (tries < MAX_LAYOUT_TRIES) & ~clear(data)
+            return (tries == 0) | ((tries < MAX_LAYOUT_TRIES) & ~clear(data))
 
         def body(carry):
             tries, key, _, _ = carry
             key, sub = jax.random.split(key)
             return (tries + 1, key, *self._place(sub, blank))
 
-        key, sub = jax.random.split(key)
-        first = (jnp.ones((), jnp.int32), key, *self._place(sub, blank))
-        _, _, layout, data = jax.lax.while_loop(cond, body, first)
+        placed = jax.eval_shape(self._place, key, blank)
+        placeholder = jax.tree.map(lambda s: jnp.zeros(s.shape, s.dtype), placed)
+        _, _, layout, data = jax.lax.while_loop(cond, body, (jnp.zeros((), jnp.int32), key, *placeholder))
         return layout, data
 
     def _observe(self, data: mjx.Data, fruit_pos: jax.Array) -> jax.Array:
