@@ -138,10 +138,19 @@ def _start(run_dir: RunDir, spec: RunSpec, compiled: Compiled, mgr, resume: bool
     if resume:
         done, state, progress = checkpoints.restore_latest(mgr, compiled.state_like)
         return done, state, progress["wall_clock_s"]
-    if mgr.latest_step() is not None:
-        raise FileExistsError(f"{run_dir.root} already holds a run with checkpoints: continue it with "
-                              f"--resume {run_dir.root}, or choose another --out")
     return 0, compiled.init(seed_keys(spec)), 0.0
+
+
+def refuse_existing_run(run_dir: RunDir) -> None:
+    """Raises FileExistsError where ``run_dir`` already holds a run with checkpoints, before
+    a new run would overwrite its config or spend minutes compiling."""
+    mgr = checkpoints.manager(run_dir.checkpoints)
+    try:
+        if mgr.latest_step() is not None:
+            raise FileExistsError(f"{run_dir.root} already holds a run with checkpoints: continue it with "
+                                  f"--resume {run_dir.root}, or choose another --out")
+    finally:
+        mgr.close()
 
 
 def train_run(run_dir: RunDir, spec: RunSpec | None = None, resume: bool = False, checkpoint_every: int = 1,
@@ -161,6 +170,7 @@ def train_run(run_dir: RunDir, spec: RunSpec | None = None, resume: bool = False
     """
     spec = run_dir.read_spec() if resume else spec
     if not resume:
+        refuse_existing_run(run_dir)
         run_dir.write_spec(spec)
     start = time.perf_counter()
     compiled = compile_run(spec)

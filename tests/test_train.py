@@ -141,11 +141,15 @@ def test_corrupt_checkpoint_is_an_error(tmp_path):
         trainer.train_run(run, resume=True)
 
 
-def test_a_new_run_does_not_overwrite_an_old_one(tmp_path):
-    spec = spec_of("ppo", PPO_SMALL)
-    trainer.train_run(RunDir(tmp_path), spec)
+def test_a_new_run_does_not_overwrite_an_old_one(tmp_path, monkeypatch):
+    """The refusal comes before the new run writes its config or compiles anything."""
+    run = RunDir(tmp_path)
+    trainer.train_run(run, spec_of("ppo", PPO_SMALL))
+    config = run.config.read_text()
+    monkeypatch.setattr(trainer, "compile_run", lambda spec: pytest.fail("compiled before refusing"))
     with pytest.raises(FileExistsError, match="--resume"):
-        trainer.train_run(RunDir(tmp_path), spec)
+        trainer.train_run(run, spec_of("ppo", {**PPO_SMALL, "learning_rate": 1e-2}))
+    assert run.config.read_text() == config
 
 
 def test_nan_stops_the_run_naming_the_last_checkpoint(tmp_path, monkeypatch):
