@@ -1,29 +1,47 @@
 """The command line: the results JSON it writes and its errors for bad input."""
 
+import dataclasses
 import json
 import subprocess
 import sys
 
 import pytest
 
-from mjx_harvest import cli
+import mjx_harvest
+from mjx_harvest import cli, registry
+from mjx_harvest.export import export_policy
 from mjx_harvest.overrides import parse_overrides
 
 FAST = ("control_dt_s=0.02", "episode_s=0.2")
 
 
-def test_eval_writes_the_results_table(tmp_path, monkeypatch):
-    """Without --out, eval updates runs/eval/TASK_table.json, never the published tables."""
-    monkeypatch.chdir(tmp_path)
-    out = tmp_path / "runs" / "eval" / "harvest_table.json"
+@pytest.fixture(scope="module")
+def eval_run(tmp_path_factory):
+    """One ``eval harvest`` without --out, from a fresh folder holding a table with a row of
+    another method, of the baselines and an exported zero policy (x_desired = the fruit,
+    tau_null = 0): ``(folder, the table it wrote)``. The tests below share its compilations."""
+    root = tmp_path_factory.mktemp("eval")
+    fast = parse_overrides(FAST)
+    env = mjx_harvest.make("harvest", **fast)
+    zero = root / "zero.jaxexport"
+    info = {"task": "harvest", "task_config": dataclasses.asdict(registry.make_config("harvest", **fast))}
+    export_policy(lambda obs: obs[:, :env.action_size] * 0.0, env.observation_size, zero, info)
+    out = root / "runs" / "eval" / "harvest_table.json"
     out.parent.mkdir(parents=True)
-    out.write_text(json.dumps({"rows": {"osc_rl": {"score": 1.0}}}))  # a row of another method stays
-    cli.evaluate("harvest", policy=("osc", "gravity"), episodes=4, override=FAST)
-    assert not (tmp_path / "benchmarks").exists()
-    result = json.loads(out.read_text())
+    out.write_text(json.dumps({"rows": {"osc_rl": {"score": 1.0}}}))
+    with pytest.MonkeyPatch.context() as patch:
+        patch.chdir(root)
+        cli.evaluate("harvest", policy=("osc", "gravity", f"zero={zero}"), episodes=4, override=FAST)
+    return root, json.loads(out.read_text())
+
+
+def test_eval_writes_the_results_table(eval_run):
+    """Without --out, eval updates runs/eval/TASK_table.json, never the published tables."""
+    root, result = eval_run
+    assert not (root / "benchmarks").exists()
     for key in ("device", "date", "commit", "command", "episodes", "rows"):
         assert key in result
-    assert result["episodes"] == 4 and set(result["rows"]) == {"osc", "gravity", "osc_rl"}
+    assert result["episodes"] == 4 and set(result["rows"]) == {"osc", "gravity", "zero", "osc_rl"}
     gravity = result["rows"]["gravity"]
     # tau = g(q) holds the arm: no harvest, no collision, the whole 0.2 s, score -k_t * 0.2 s.
     assert gravity["success_rate"] == 0 and gravity["collision_rate"] == 0
@@ -31,6 +49,13 @@ def test_eval_writes_the_results_table(tmp_path, monkeypatch):
     assert gravity["score"] == pytest.approx(-0.3 * 0.2 - 0.034 * gravity["energy_j"], rel=1e-4)
     assert gravity["energy_j"] < 0.05
     assert result["rows"]["osc"]["energy_j"] > 10 * gravity["energy_j"]
+
+
+def test_an_exported_zero_policy_matches_the_osc_baseline(eval_run):
+    """The zero policy, exported and loaded back, gives the osc row."""
+    rows = eval_run[1]["rows"]
+    for key in ("score", "energy_j", "time_s", "success_rate", "collision_rate"):
+        assert rows["zero"][key] == pytest.approx(rows["osc"][key], rel=1e-5, abs=1e-6), key
 
 
 @pytest.mark.parametrize(

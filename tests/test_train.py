@@ -9,10 +9,9 @@ import numpy as np
 import pytest
 
 import mjx_harvest
-from mjx_harvest import checkpoints, cli, registry, trainer
+from mjx_harvest import checkpoints, cli, trainer
 from mjx_harvest.algorithms import get_algorithm
 from mjx_harvest.checkpoints import CheckpointError
-from mjx_harvest.export import export_policy
 from mjx_harvest.run_dir import RunDir, RunSpec
 
 SAC_SMALL = dict(num_envs=4, total_env_steps=4 * 14, buffer_size=256, batch_size=16, hidden=(16, 16),
@@ -195,21 +194,6 @@ def test_cli_trains_exports_and_evaluates_on_harvest(tmp_path, capsys):
         "finished": True}
     with pytest.raises(FileExistsError, match="--resume"):
         cli.train("harvest", algo="sac", total_env_steps=16, config=config, override=fast, out=out)
-
-
-def test_an_exported_zero_policy_matches_the_osc_baseline(tmp_path):
-    """x_desired = the fruit and tau_null = 0, exported and loaded back, gives the osc row."""
-    fast = dict(control_dt_s=0.02, episode_s=0.2)
-    env = mjx_harvest.make("harvest", **fast)
-    path = tmp_path / "zero.jaxexport"
-    info = {"task": "harvest", "task_config": dataclasses.asdict(registry.make_config("harvest", **fast))}
-    export_policy(lambda obs: obs[:, :env.action_size] * 0.0, env.observation_size, path, info)
-    table = tmp_path / "table.json"
-    overrides = tuple(f"{k}={v}" for k, v in fast.items())
-    cli.evaluate("harvest", policy=("osc", f"zero={path}"), episodes=4, override=overrides, out=table)
-    rows = json.loads(table.read_text())["rows"]
-    for key in ("score", "energy_j", "time_s", "success_rate", "collision_rate"):
-        assert rows["zero"][key] == pytest.approx(rows["osc"][key], rel=1e-5, abs=1e-6), key
 
 
 @pytest.mark.parametrize("text, message", [
