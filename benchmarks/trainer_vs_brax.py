@@ -367,7 +367,8 @@ def print_table(console: Console, runs: list[Run], title: str) -> None:
     console.print(table)
 
 
-def main(task: str = "harvest", algos: tuple[Literal["sac", "ppo"], ...] = ALGOS, num_envs: int | None = None,
+def main(task: str = "harvest", algos: tuple[Literal["sac", "ppo"], ...] = ALGOS,
+         trainers: tuple[Literal["ours", "brax"], ...] = TRAINERS, num_envs: int | None = None,
          budget_s: float = 90.0, sweep: tuple[str, ...] = (), eval_every_env_steps: int = 20_480,
          eval_episodes: int | None = None, target_metric: str = "success", target_threshold: float = 0.98,
          task_override: tuple[str, ...] = (), seed: int = 0,
@@ -377,6 +378,8 @@ def main(task: str = "harvest", algos: tuple[Literal["sac", "ppo"], ...] = ALGOS
     Args:
       task: registered task name.
       algos: the algorithms to compare.
+      trainers: the trainers of each setting, in the order they run (brax first secures its
+        measurement where a GPU call may end early).
       num_envs: envs of every run (default: each algorithm's preset).
       budget_s: wall-clock budget of each run, compilation included.
       sweep: settings to run, each ALGO:key=value ... of learner config overrides on the
@@ -406,7 +409,7 @@ def main(task: str = "harvest", algos: tuple[Literal["sac", "ppo"], ...] = ALGOS
     for algo, settings in sweep_overrides(sweep, algos).items():
         for overrides in settings:
             config = learner_config(task, algo, {**overrides, **fixed}, eval_every_env_steps)
-            for trainer in TRAINERS:
+            for trainer in trainers:
                 runs.append(measure(env, algo, trainer, overrides, config, target, budget_s, seed))
                 console.print(f"{algo} {trainer} {overrides or 'preset'}: stopped at {runs[-1].stopped}, best "
                               f"{runs[-1].best_value:.3f}, time to target {runs[-1].time_to_target_s}, "

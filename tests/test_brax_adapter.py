@@ -162,9 +162,9 @@ def test_run_stops_at_target_or_before_the_budget_and_measures_steady_throughput
 
 def test_main_runs_end_to_end_on_point_reach(shimmed, tmp_path):
     """SAC (the algorithm with a warm-up) with a target no return reaches: three evaluations
-    each, the JSON after them; brax's PPO path is the test above."""
+    each, the JSON after them, brax first as asked; brax's PPO path is the test above."""
     out = tmp_path / "trainer_vs_brax.json"
-    trainer_vs_brax.main(task="point_reach", algos=("sac",), num_envs=8, budget_s=120.0,
+    trainer_vs_brax.main(task="point_reach", algos=("sac",), trainers=("brax", "ours"), num_envs=8, budget_s=120.0,
                          sweep=("sac:total_env_steps=1536 hidden=(16,16) buffer_size=2048 learning_starts=256 "
                                 "batch_size=16 updates_per_step=1",),
                          eval_every_env_steps=512, eval_episodes=4, target_metric="score", target_threshold=0.0,
@@ -178,7 +178,7 @@ def test_main_runs_end_to_end_on_point_reach(shimmed, tmp_path):
     for trainer in ("ours", "brax"):
         assert entry[f"{trainer}_env_steps_per_s"] > 0 and entry[f"{trainer}_best_score"] < 0
     runs = result["sweep"]["sac"]
-    assert [r["trainer"] for r in runs] == ["ours", "brax"]
+    assert [r["trainer"] for r in runs] == ["brax", "ours"]
     assert all(r["stopped"] == "total_env_steps" and r["curve"][-1]["env_steps"] == 1536 for r in runs)
     with pytest.raises(SystemExit, match="target-metric"):  # harvest's success: point_reach has none
         trainer_vs_brax.main(task="point_reach", out=out)
