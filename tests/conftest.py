@@ -1,15 +1,23 @@
 """Shared fixtures: one env and one set of compiled functions per test session.
 
-``mjx_harvest`` is imported first so that its XLA flags are set before jax starts, and the
-persistent compilation cache is on, so repeated runs skip most of XLA's compile time.
+The tests compile at LLVM optimisation level 0 (unless ``XLA_FLAGS`` names a level): on
+two CPU cores that cuts the suite's time by about a fifth, most of it XLA compiling MJX
+programs, while the small batches they run get slower. ``mjx_harvest`` is imported next
+so that its XLA flags are set before jax starts, and the persistent compilation cache is
+on, so repeated runs skip most of XLA's compile time.
 """
 
-import jax
-import pytest
+import os
 
-import mjx_harvest
-from mjx_harvest.compile_cache import enable_compile_cache
-from mjx_harvest.wrappers import Batched
+if "--xla_backend_optimization_level" not in os.environ.get("XLA_FLAGS", ""):
+    os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} --xla_backend_optimization_level=0".strip()
+
+import jax  # noqa: E402
+import pytest  # noqa: E402
+
+import mjx_harvest  # noqa: E402
+from mjx_harvest.compile_cache import enable_compile_cache  # noqa: E402
+from mjx_harvest.wrappers import Batched  # noqa: E402
 
 enable_compile_cache()
 
