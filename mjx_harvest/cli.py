@@ -20,7 +20,7 @@ from mjx_harvest import registry, train_presets
 from mjx_harvest.checkpoints import CheckpointError
 from mjx_harvest.compile_cache import enable_compile_cache
 from mjx_harvest.envs import ball_balance_table, harvest_table
-from mjx_harvest.evaluate import make_evaluate
+from mjx_harvest.evaluate import make_segments
 from mjx_harvest.overrides import parse_overrides
 from mjx_harvest.policies import EvalPolicy, resolve
 from mjx_harvest.run_dir import RunDir, RunSpec
@@ -76,22 +76,25 @@ def _training_row(summary: dict) -> dict:
 
 def _run_policies(task: str, overrides: dict, chosen: list[EvalPolicy], episodes: int, seed: int,
                   summarise) -> dict[str, dict]:
-    """A results row per policy; policies that share a function and task config share one
-    compiled run."""
-    rows, compiled = {}, {}
+    """A results row per policy, its episodes played in segments (``make_segments``) with a
+    progress bar; policies of one task config share its compiled reset, policies that share
+    a function too share the compiled steps; both programs go to the compilation cache."""
+    rows, starts, advances = {}, {}, {}
     with Progress(console=console, transient=True) as progress:
-        current = {}
-        on_step = lambda i: progress.update(current["bar"], completed=int(i))  # noqa: E731
         for choice in chosen:
             env = registry.make(task, **{**choice.task_config, **overrides})
-            current["bar"] = progress.add_task(f"{choice.name}: {episodes} episodes", total=env.episode_length)
-            key = (id(choice.policy), repr(sorted(choice.task_config.items())))
-            if key not in compiled:
-                compiled[key] = jax.jit(make_evaluate(env, choice.policy, episodes, on_step))
+            config_key = repr(sorted(choice.task_config.items()))
+            segments = make_segments(env, choice.policy, episodes)
+            start = starts.setdefault(config_key, jax.jit(segments.start))
+            advance = advances.setdefault((id(choice.policy), config_key), jax.jit(segments.advance))
+            bar = progress.add_task(f"{choice.name}: {episodes} episodes", total=env.episode_length)
             params = env.default_params().replace(**choice.param_overrides)
-            start = time.perf_counter()
-            totals = jax.block_until_ready(compiled[key](jax.random.PRNGKey(seed), params))
-            rows[choice.name] = {**summarise(totals), "wall_clock_s": time.perf_counter() - start}
+            began = time.perf_counter()
+            played = start(jax.random.PRNGKey(seed), params)
+            for done in range(1, segments.count + 1):
+                played = jax.block_until_ready(advance(played))
+                progress.update(bar, completed=done * segments.steps_per_segment)
+            rows[choice.name] = {**summarise(played.totals), "wall_clock_s": time.perf_counter() - began}
             if rows[choice.name]["nan_action_episodes"]:
                 console.print(f"[red]{choice.name}: {rows[choice.name]['nan_action_episodes']} episodes had NaN "
                               "actions (replaced by 0)")

@@ -1,6 +1,13 @@
-"""Batched evaluation: N episodes side by side, per-episode totals of every metric."""
+"""Batched evaluation: N episodes side by side, per-episode totals of every metric.
 
-from typing import Any, Callable
+``make_evaluate`` is the whole evaluation as one pure function, for use inside other
+programs (a training run's evaluations). ``make_segments`` is the same evaluation cut into
+a reset program and a program of a fixed number of agent steps, for a host loop that shows
+progress between them: neither holds a host callback, so JAX's persistent compilation cache
+keeps both, and the reset program serves every policy of an env.
+"""
+
+from typing import Any, Callable, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -12,33 +19,70 @@ from mjx_harvest.wrappers import Batched
 Policy = Callable[[State], jax.Array]
 
 
-def make_evaluate(
-    env: Env, policy: Policy, num_episodes: int, on_step: Callable[[jax.Array], None] | None = None
-) -> Callable[..., dict[str, jax.Array]]:
+class Progress(NamedTuple):
+    """An evaluation under way: the batched ``state``, the per-episode ``totals``
+    [num_episodes] so far and ``live`` [num_episodes], 1 until an episode has ended."""
+
+    state: State
+    totals: dict[str, jax.Array]
+    live: jax.Array
+
+
+class Segments(NamedTuple):
+    """An evaluation in pieces: ``start(key, params)`` resets the episodes, ``advance(p)``
+    plays ``steps_per_segment`` agent steps of the policy, ``count`` advances end every
+    episode; ``Progress.totals`` then holds ``make_evaluate``'s result."""
+
+    start: Callable[[jax.Array, Any], Progress]
+    advance: Callable[[Progress], Progress]
+    steps_per_segment: int
+    count: int
+
+
+def _start(batched: Batched, key: jax.Array, params: Any = None) -> Progress:
+    state = batched.reset(key, params)
+    totals = {"score": jnp.zeros(batched.batch_size),
+              **{k: jnp.zeros(batched.batch_size) for k in state.metrics}}
+    return Progress(state, totals, jnp.ones(batched.batch_size))
+
+
+def _advance(batched: Batched, policy: Policy, progress: Progress, steps: int) -> Progress:
+    """``steps`` agent steps; steps after an episode has ended are not counted."""
+
+    def one_step(progress: Progress, _) -> tuple[Progress, None]:
+        state = batched.step(progress.state, policy(progress.state))
+        new = {"score": state.reward, **state.metrics}
+        totals = {k: progress.totals[k] + progress.live * new[k] for k in progress.totals}
+        return Progress(state, totals, progress.live * (1.0 - state.done)), None
+
+    return jax.lax.scan(one_step, progress, None, steps)[0]
+
+
+def make_evaluate(env: Env, policy: Policy, num_episodes: int) -> Callable[..., dict[str, jax.Array]]:
     """A pure ``evaluate(key, params=None)`` running ``num_episodes`` episodes at once.
 
     Returns per-episode arrays [num_episodes]: ``score`` (the return), and the sum over the
     episode of every metric the env reports. Steps after an episode ends are not counted.
-    ``on_step(i)``, if given, is called from inside the compiled program after agent step i
-    (through ``jax.debug.callback``), for progress bars.
     """
     batched = Batched(env, num_episodes)
 
     def evaluate(key: jax.Array, params: Any = None) -> dict[str, jax.Array]:
-        state = batched.reset(key, params)
-        totals = {"score": jnp.zeros(num_episodes), **{k: jnp.zeros(num_episodes) for k in state.metrics}}
-
-        def one_step(carry, _):
-            state, totals, live = carry
-            state = batched.step(state, policy(state))
-            new = {"score": state.reward, **state.metrics}
-            totals = {k: totals[k] + live * new[k] for k in totals}
-            if on_step is not None:
-                jax.debug.callback(on_step, state.info["steps"][0])
-            return (state, totals, live * (1.0 - state.done)), None
-
-        carry = (state, totals, jnp.ones(num_episodes))
-        (_, totals, _), _ = jax.lax.scan(one_step, carry, None, env.episode_length)
-        return totals
+        return _advance(batched, policy, _start(batched, key, params), env.episode_length).totals
 
     return evaluate
+
+
+def segment_length(episode_length: int, segments: int) -> int:
+    """The largest divisor of ``episode_length`` that is at most ``episode_length /
+    segments`` (at least 1), so that whole segments make up the episode exactly."""
+    most = max(1, episode_length // segments)
+    return next(n for n in range(most, 0, -1) if episode_length % n == 0)
+
+
+def make_segments(env: Env, policy: Policy, num_episodes: int, segments: int = 20) -> Segments:
+    """``make_evaluate``'s evaluation in about ``segments`` pieces (``Segments``)."""
+    batched = Batched(env, num_episodes)
+    steps = segment_length(env.episode_length, segments)
+    return Segments(start=lambda key, params=None: _start(batched, key, params),
+                    advance=lambda progress: _advance(batched, policy, progress, steps),
+                    steps_per_segment=steps, count=env.episode_length // steps)

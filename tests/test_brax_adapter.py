@@ -2,7 +2,6 @@
 env does, brax's wrappers end episodes where ours do, brax's PPO trains on it, the jax shim
 matches jax's own function, and the benchmark's main runs end to end on point_reach."""
 
-import dataclasses
 import json
 import sys
 import types
@@ -17,44 +16,13 @@ from brax.envs.wrappers.training import wrap as brax_wrap
 
 import mjx_harvest
 from mjx_harvest.agents.ppo import PPOConfig
-from mjx_harvest.config import TaskConfig
-from mjx_harvest.env import Env, State
 from mjx_harvest.wrappers import AutoReset, Batched
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 import brax_compat  # noqa: E402
 import trainer_vs_brax  # noqa: E402
 from brax_adapter import BraxAdapter  # noqa: E402
-
-
-@dataclasses.dataclass(frozen=True)
-class TriggerConfig(TaskConfig):
-    episode_steps: int = 3
-
-
-class TriggerEnv(Env):
-    """Terminates when action[0] > 0.5, else truncates after ``episode_steps`` steps (like
-    harvest: a termination in the last step is no truncation). Observation: [step count]."""
-
-    def default_params(self):
-        return jnp.zeros(())
-
-    observation_size = property(lambda self: 1)
-    action_size = property(lambda self: 1)
-    episode_length = property(lambda self: self.config.episode_steps)
-
-    def reset(self, key, params=None):
-        zero = jnp.zeros(())
-        info = {"key": key, "steps": jnp.zeros((), jnp.int32), "truncated": zero}
-        return State(data=zero, obs=jnp.zeros(1), reward=zero, done=zero, metrics={"hit": zero}, info=info,
-                     params=self.default_params() if params is None else params)
-
-    def step(self, state, action):
-        steps = state.info["steps"] + 1
-        hit = (action[0] > 0.5).astype(jnp.float32)
-        truncated = (steps >= self.config.episode_steps) * (1.0 - hit)
-        return state.replace(obs=steps.astype(jnp.float32)[None], reward=action[0], done=jnp.maximum(hit, truncated),
-                             metrics={"hit": hit}, info={**state.info, "steps": steps, "truncated": truncated})
+from trigger_env import TriggerConfig, TriggerEnv  # noqa: E402
 
 
 def test_brax_wrappers_end_episodes_where_ours_do():

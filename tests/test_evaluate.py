@@ -1,0 +1,43 @@
+"""Batched evaluation, whole and in segments, against hand-worked episode totals."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from trigger_env import TriggerConfig, TriggerEnv
+
+from mjx_harvest.evaluate import make_evaluate, make_segments, segment_length
+
+EPISODES = 8
+
+
+def _fire_at_own_step(state):
+    """Episode i acts 1 from its (i+1)-th step on (obs is the steps done): it ends there, and
+    would keep scoring 1 per step after its end if those steps counted."""
+    return (state.obs[:, 0] >= jnp.arange(EPISODES))[:, None].astype(jnp.float32)
+
+
+@pytest.mark.parametrize("episode_length, segments, expected", [(200, 20, 10), (1000, 20, 50), (10, 20, 1),
+                                                               (51, 20, 1), (6, 3, 2)])
+def test_segment_length_divides_the_episode(episode_length, segments, expected):
+    assert segment_length(episode_length, segments) == expected
+
+
+@pytest.mark.parametrize("segments", [1, 3, 4])
+def test_segments_give_the_whole_evaluation(segments):
+    """Episode lengths 6: episodes 0-5 end by the trigger at steps 1-6 (score 1, hit 1),
+    episodes 6 and 7 by the time limit (0, 0); whole or in 1, 3 (2 steps) or 4 (6 x 1 step)
+    pieces."""
+    env = TriggerEnv(TriggerConfig(episode_steps=6))
+    key = jax.random.PRNGKey(0)
+    whole = jax.jit(make_evaluate(env, _fire_at_own_step, EPISODES))(key)
+    pieces = make_segments(env, _fire_at_own_step, EPISODES, segments)
+    assert pieces.count * pieces.steps_per_segment == 6
+    played = pieces.start(key)
+    for _ in range(pieces.count):
+        played = pieces.advance(played)
+    expected = np.array([1, 1, 1, 1, 1, 1, 0, 0], np.float32)
+    for totals in (whole, played.totals):
+        np.testing.assert_array_equal(totals["score"], expected)
+        np.testing.assert_array_equal(totals["hit"], expected)
+    np.testing.assert_array_equal(played.live, np.zeros(EPISODES))
