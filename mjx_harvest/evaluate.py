@@ -63,11 +63,12 @@ def make_evaluate(env: Env, policy: Policy, num_episodes: int) -> Callable[..., 
 
     Returns per-episode arrays [num_episodes]: ``score`` (the return), and the sum over the
     episode of every metric the env reports. Steps after an episode ends are not counted.
+    It is ``make_segments`` in one segment.
     """
-    batched = Batched(env, num_episodes)
+    whole = make_segments(env, policy, num_episodes, segments=1)
 
     def evaluate(key: jax.Array, params: Any = None) -> dict[str, jax.Array]:
-        return _advance(batched, policy, _start(batched, key, params), env.episode_length).totals
+        return whole.advance(whole.start(key, params)).totals
 
     return evaluate
 
