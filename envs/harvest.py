@@ -73,6 +73,12 @@ class HarvestConfig(TaskConfig):
     branch_gap_m: tuple = (0.1, 0.2)
     leaf_gap_m: tuple = (0.12, 0.2)
     init_noise_rad: float = 0.05
+    # MJX's broad phase: of each collision function's candidate pairs (68 capsule-box, 60
+    # capsule-capsule, 16 plane-capsule) only this many, those whose bounding spheres are
+    # closest, go to the narrow phase, most of a physics step's cost on the CPU (about 1.6x
+    # faster there, README). In crowded states 24 find every kind of penetration that
+    # colliding all pairs finds (tests/test_harvest.py; 16 miss some). -1: every pair.
+    broad_phase_pairs: int = 24
     # Traced parameters (HarvestParams), defaults:
     k_t: float = 0.3
     k_e: float = 0.034
@@ -89,6 +95,8 @@ class HarvestConfig(TaskConfig):
         require(self.episode_s >= self.control_dt_s, "episode_s", f">= control_dt_s ({self.control_dt_s})", self.episode_s)
         require(self.n_branches >= 1, "n_branches", ">= 1 (branch 0 is the fruit's stem)", self.n_branches)
         require(self.n_leaves >= 0, "n_leaves", ">= 0", self.n_leaves)
+        ok = self.broad_phase_pairs == -1 or self.broad_phase_pairs >= 1
+        require(ok, "broad_phase_pairs", ">= 1, or -1 for every pair", self.broad_phase_pairs)
         for name in ("k_t", "k_e", "r_c", "r_s", "kp", "kd", "target_offset_m", "init_noise_rad"):
             require(getattr(self, name) >= 0, name, ">= 0", getattr(self, name))
         require(self.harvest_radius_m > 0, "harvest_radius_m", "> 0 m", self.harvest_radius_m)
@@ -120,7 +128,7 @@ class HarvestEnv(MjxEnv):
     """FR3 fruit harvesting with OSC in the loop; see the module docstring."""
 
     def __init__(self, config: HarvestConfig):
-        super().__init__(config, scene.build_model(config.n_branches, config.n_leaves))
+        super().__init__(config, scene.build_model(config.n_branches, config.n_leaves, config.broad_phase_pairs))
         self.tcp_site = mujoco.mj_name2id(self.mj_model, mujoco.mjtObj.mjOBJ_SITE, scene.TCP_SITE)
         self.torque_limit_nm = np.asarray(self.mj_model.actuator_ctrlrange[:, 1])
         self.home_qpos = np.asarray(HOME_QPOS)

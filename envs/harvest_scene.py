@@ -88,9 +88,13 @@ def mocap_names(n_branches: int, n_leaves: int) -> list[str]:
     return [FRUIT_BODY] + [f"branch{i}" for i in range(n_branches)] + [f"leaf{i}" for i in range(n_leaves)]
 
 
-def build_model(n_branches: int, n_leaves: int) -> mujoco.MjModel:
-    """Compiles the harvest scene with ``n_branches`` branches and ``n_leaves`` leaves."""
+def build_model(n_branches: int, n_leaves: int, broad_phase_pairs: int = -1) -> mujoco.MjModel:
+    """Compiles the harvest scene with ``n_branches`` branches and ``n_leaves`` leaves; MJX
+    sends only the ``broad_phase_pairs`` candidate pairs of each collision function whose
+    bounding spheres are closest to the narrow phase (its ``max_geom_pairs``; -1: every
+    pair). C MuJoCo ignores it."""
     spec = mujoco.MjSpec.from_file(str(asset_path("harvest", "scene.xml")))
+    spec.add_numeric(name="max_geom_pairs", data=[broad_phase_pairs])
     _add_hand(spec)
     _add_self_collision_pairs(spec)
     _add_obstacles(spec, n_branches, n_leaves)

@@ -1,10 +1,13 @@
 """The harvest task: observation, reward terms, termination, layouts and parameters."""
 
+import copy
+
 import jax
 import jax.numpy as jnp
 import mujoco
 import numpy as np
 import pytest
+from mujoco import mjx
 
 import mjx_harvest
 from mjx_harvest.envs import harvest_scene, harvest_table
@@ -113,6 +116,61 @@ def test_collision_ends_the_episode_with_the_penalty_and_names_what_was_hit(harv
     assert hit == {kind}
 
 
+def _crowded(env, data, key):
+    """``data`` with the joints moved up to 0.5 rad and every branch and leaf put within 12
+    cm of the palm in a random orientation: many robot-obstacle pairs inside each other's
+    bounding spheres at once, where MJX's broad phase (the scene's ``max_geom_pairs``)
+    would first drop a penetrating pair."""
+    k_q, k_pos, k_rot = jax.random.split(key, 3)
+    nq, n_obstacles = data.qpos.shape[0], data.mocap_pos.shape[0] - 1  # row 0 is the fruit
+    qpos = data.qpos + jax.random.uniform(k_q, (nq,), minval=-0.5, maxval=0.5)
+    moved = mjx.kinematics(env.model, data.replace(qpos=qpos))
+    palm = moved.site_xpos[env.tcp_site] - 0.07 * moved.site_xmat[env.tcp_site].reshape(3, 3)[:, 2]
+    pos = palm + jax.random.uniform(k_pos, (n_obstacles, 3), minval=-0.12, maxval=0.12)
+    quat = jax.random.normal(k_rot, (n_obstacles, 4))
+    quat = quat / jnp.linalg.norm(quat, axis=1, keepdims=True)
+    return data.replace(qpos=qpos, mocap_pos=data.mocap_pos.at[1:].set(pos),
+                        mocap_quat=data.mocap_quat.at[1:].set(quat))
+
+
+def _full_detection(mj_model: mujoco.MjModel) -> mjx.Model:
+    """``mj_model`` for MJX with every candidate pair collided and every contact kept (the
+    scene's ``max_geom_pairs`` and ``max_contact_points`` off)."""
+    full = copy.copy(mj_model)
+    for name in ("max_geom_pairs", "max_contact_points"):
+        full.numeric_data[mujoco.mj_name2id(full, mujoco.mjtObj.mjOBJ_NUMERIC, name)] = -1
+    return mjx.put_model(full)
+
+
+def test_broad_phase_keeps_every_kind_of_penetration(harvest_env, harvest_fns):
+    """In crowded states the scene's collision detection (MJX's broad phase keeping 24 pairs
+    per collision function, then the 8 deepest contacts) finds the kinds that colliding every
+    candidate pair finds, wherever those are at most 8 contacts (beyond that
+    ``max_contact_points`` drops some by design). The full detection is MJX's own, which the
+    tests above hold to C MuJoCo. With 16 pairs kept instead of 24 this fails."""
+    reset, _ = harvest_fns
+    data = reset(jax.random.PRNGKey(6)).data
+    pairs_id = mujoco.mj_name2id(harvest_env.mj_model, mujoco.mjtObj.mjOBJ_NUMERIC, "max_geom_pairs")
+    assert harvest_env.mj_model.numeric_data[pairs_id] == harvest_env.config.broad_phase_pairs == 24
+    full_model = _full_detection(harvest_env.mj_model)
+    full_data = mjx.make_data(full_model)
+
+    def both(key):
+        crowded = _crowded(harvest_env, data, key)
+        full = mjx.forward(full_model, full_data.replace(
+            qpos=crowded.qpos, mocap_pos=crowded.mocap_pos, mocap_quat=crowded.mocap_quat))
+        scene = mjx.forward(harvest_env.model, crowded)
+        return (harvest_env._touched_kinds(scene), harvest_env._touched_kinds(full),
+                jnp.sum(full._impl.contact.dist < 0))
+
+    found, expected, penetrating = jax.device_get(
+        jax.jit(jax.vmap(both))(jax.random.split(jax.random.PRNGKey(8), 128)))
+    kept = penetrating <= 8
+    np.testing.assert_array_equal(found[kept], expected[kept])
+    assert (expected[kept].sum(axis=1) >= 2).sum() >= 20  # crowded: two or more kinds at once
+    assert kept.sum() >= 96
+
+
 def test_without_end_on_collision_the_first_contact_is_penalised_once_and_a_harvest_can_follow(harvest_env):
     c = harvest_env.config
     env = mjx_harvest.make("harvest", end_on_collision=False, control_dt_s=c.control_dt_s, episode_s=c.episode_s)
@@ -179,6 +237,7 @@ def test_quat_z_to_turns_z_onto_the_direction():
     "overrides, message",
     [
         (dict(n_branches=0), "n_branches"),
+        (dict(broad_phase_pairs=0), "broad_phase_pairs"),
         (dict(kp=-1.0), "kp"),
         (dict(null_space=1), "null_space"),
         (dict(fruit_low_m=(0.9, 0.0, 0.0)), "fruit_low_m"),
