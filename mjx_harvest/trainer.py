@@ -41,8 +41,8 @@ class TrainingDiverged(RuntimeError):
 
 @dataclasses.dataclass
 class Compiled:
-    """The seed-vmapped programs of one run, compiled ahead of time (``compile_run``), and
-    the shapes of its train state."""
+    """The programs of one run over its seeds (``over_seeds``), compiled ahead of time
+    (``compile_run``), and the shapes of its train state."""
 
     env: Env
     init: Callable
@@ -61,28 +61,43 @@ def build_run(spec: RunSpec) -> tuple[Env, chunks.Chunked]:
 
 def state_like(spec: RunSpec, chunked: chunks.Chunked) -> Any:
     """The shapes and dtypes of the run's train state [seeds, ...] (traced, not compiled)."""
-    return jax.eval_shape(jax.vmap(chunked.init), seed_keys(spec))
+    return jax.eval_shape(over_seeds(chunked.init, spec.seeds), seed_keys(spec))
 
 
 def trace_run(spec: RunSpec) -> tuple[Env, list[int], Any, dict[str, jax.stages.Traced]]:
-    """Builds the run of ``spec`` and traces its seed-vmapped programs one after the other:
+    """Builds the run of ``spec`` and traces its programs over seeds one after the other:
     (env, chunk lengths, the train state's shapes [seeds, ...], {name: traced program}) with
     the programs ``init``, ``chunk``, ``evaluate`` and, where the last chunk is shorter,
     ``rest_chunk``. The state's shapes are init's traced output, so init is traced once."""
     env, chunked = build_run(spec)
     lengths = chunked.chunk_lengths()
-    traced = {"init": trace_program(chunked.init, seed_keys(spec))}
+    traced = {"init": trace_program(over_seeds(chunked.init, spec.seeds), seed_keys(spec))}
     like = traced["init"].out_info
     later = {"chunk": (chunked.chunk, (like,)), "evaluate": (chunked.evaluate, (like, eval_keys(spec)))}
     if lengths[-1] != chunked.chunk_train_steps:
         later["rest_chunk"] = (chunked.make_chunk(lengths[-1]), (like,))
-    traced.update({name: trace_program(program, *args) for name, (program, args) in later.items()})
+    traced.update({name: trace_program(over_seeds(program, spec.seeds), *args) for name, (program, args) in later.items()})
     return env, lengths, like, traced
 
 
+def over_seeds(program: Callable, seeds: int) -> Callable:
+    """``program`` on arguments and results with a leading seed axis [seeds, ...]: its
+    ``jax.vmap``, or for one seed the program itself between dropping and adding that axis.
+    Both give the same shapes, but vmapping retraces the bodies of the env's nested scans
+    and while loops: on harvest PPO's CPU run one seed traces in a third of the time."""
+    if seeds > 1:
+        return jax.vmap(program)
+
+    def one_seed(*args: Any) -> Any:
+        result = program(*jax.tree.map(lambda x: x[0], args))
+        return jax.tree.map(lambda x: x[None], result)
+
+    return one_seed
+
+
 def trace_program(program: Callable, *args: Any) -> jax.stages.Traced:
-    """``program`` vmapped over seeds and traced for ``args`` [seeds, ...] (not lowered)."""
-    return jax.jit(jax.vmap(program)).trace(*args)
+    """``jax.jit`` of ``program`` traced for ``args`` (not lowered)."""
+    return jax.jit(program).trace(*args)
 
 
 def compile_programs(lowered: dict[str, jax.stages.Lowered], workers: int | None = None) -> dict[str, Any]:

@@ -99,6 +99,23 @@ def test_the_seeds_differ(sac_runs):
     assert len(summary["eval_return"]) == 2 and summary["eval_return"][0] != summary["eval_return"][1]
 
 
+def test_one_seed_runs_the_program_as_its_vmap_does():
+    """``over_seeds`` with one seed skips the vmap (faster to trace) and must give what the
+    vmap gives: a PPO init and chunk on point_reach, compared leaf by leaf."""
+    spec = spec_of("ppo", PPO_SMALL, seeds=1)
+    _, chunked = trainer.build_run(spec)
+    keys = trainer.seed_keys(spec)
+
+    def init_and_chunk(over):
+        return jax.jit(over(chunked.chunk))(jax.jit(over(chunked.init))(keys))
+
+    direct, vmapped = init_and_chunk(lambda p: trainer.over_seeds(p, 1)), init_and_chunk(jax.vmap)
+    assert jax.tree.structure(direct) == jax.tree.structure(vmapped)
+    for a, b in zip(jax.tree.leaves(direct), jax.tree.leaves(vmapped)):
+        assert a.shape == b.shape and a.shape[0] == 1
+        np.testing.assert_allclose(np.asarray(a, np.float64), np.asarray(b, np.float64), rtol=1e-5, atol=1e-6)
+
+
 @pytest.mark.parametrize("algo", ["sac", "ppo"])
 def test_exported_policy_acts_as_the_trained_one(algo, sac_runs, tmp_path):
     if algo == "sac":
