@@ -11,7 +11,10 @@ episode goes on, so one episode can count both a collision and a harvest.
 Observation, 23 numbers: sin q (7), cos q (7), qdot (7) [rad/s], the distance from the tool
 point to the fruit [m], and the angle [rad] between the hand's pointing axis and the line
 from the tool point to the fruit. The paper (eq. 5) lists exactly these and counts 22; we
-keep every listed quantity, so 23 (``observation_size``).
+keep every listed quantity, so 23 (``observation_size``). With ``observe_obstacles=True``
+(beyond the paper, whose agent does not see the canopy) 9 more per branch and leaf, in
+``harvest_scene.mocap_names`` order: its centre relative to the fruit [m] and its body's x
+and z axes (a branch is a capsule along z, a leaf a box thinnest along z).
 
 Action, in [-1, 1]: ``[x_desired (3), tau_null (7)]``; with ``null_space=False`` only
 ``x_desired`` (the paper's "OSC + RL without tau_null"). ``x_desired`` is the OSC target
@@ -53,6 +56,7 @@ from mjx_harvest.mjx_env import MjxEnv
 # FR3 "ready" posture (rad), hand pointing down in front of the base.
 HOME_QPOS = (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785)
 NUM_JOINTS = 7
+OBSTACLE_FEATURES = 9  # per branch and leaf with observe_obstacles: centre (3), x axis (3), z axis (3)
 START_CLEARANCE_M = 0.03
 MAX_LAYOUT_TRIES = 16
 
@@ -79,6 +83,7 @@ class HarvestConfig(TaskConfig):
     # faster there, README). In crowded states 24 find every kind of penetration that
     # colliding all pairs finds (tests/test_harvest.py; 16 miss some). -1: every pair.
     broad_phase_pairs: int = 24
+    observe_obstacles: bool = False  # beyond the paper: the agent also sees every branch and leaf
     # Traced parameters (HarvestParams), defaults:
     k_t: float = 0.3
     k_e: float = 0.034
@@ -133,13 +138,16 @@ class HarvestEnv(MjxEnv):
         self.torque_limit_nm = np.asarray(self.mj_model.actuator_ctrlrange[:, 1])
         self.home_qpos = np.asarray(HOME_QPOS)
         self.geom_kinds = scene.geom_kinds(self.mj_model)
+        self.obstacle_bodies = np.array([mujoco.mj_name2id(self.mj_model, mujoco.mjtObj.mjOBJ_BODY, name)
+                                         for name in scene.mocap_names(config.n_branches, config.n_leaves)[1:]])
 
     def default_params(self) -> HarvestParams:
         return traced_defaults(HarvestParams, self.config)
 
     @property
     def observation_size(self) -> int:
-        return 3 * NUM_JOINTS + 2
+        seen = OBSTACLE_FEATURES * len(self.obstacle_bodies) if self.config.observe_obstacles else 0
+        return 3 * NUM_JOINTS + 2 + seen
 
     @property
     def action_size(self) -> int:
@@ -201,7 +209,15 @@ class HarvestEnv(MjxEnv):
         to_fruit = fruit_pos - tcp
         pointing = data.site_xmat[self.tcp_site].reshape(3, 3)[:, 2]
         angle = jnp.arctan2(jnp.linalg.norm(jnp.cross(pointing, to_fruit)), pointing @ to_fruit)
-        return jnp.concatenate([jnp.sin(q), jnp.cos(q), qd, jnp.linalg.norm(to_fruit)[None], angle[None]])
+        paper = jnp.concatenate([jnp.sin(q), jnp.cos(q), qd, jnp.linalg.norm(to_fruit)[None], angle[None]])
+        return jnp.concatenate([paper, self._obstacles_seen(data, fruit_pos)]) if self.config.observe_obstacles else paper
+
+    def _obstacles_seen(self, data: mjx.Data, fruit_pos: jax.Array) -> jax.Array:
+        """[OBSTACLE_FEATURES * obstacles]: per branch and leaf its centre relative to the
+        fruit [m], then its body's x and z axes (world frame)."""
+        ids = self.obstacle_bodies
+        rot = data.xmat[ids].reshape(len(ids), 3, 3)
+        return jnp.concatenate([data.xpos[ids] - fruit_pos, rot[:, :, 0], rot[:, :, 2]], axis=1).ravel()
 
     def _touched_kinds(self, data: mjx.Data) -> jax.Array:
         """[len(COLLISION_KINDS)] 1 for each kind of penetrating contact in ``data``."""

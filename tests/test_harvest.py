@@ -40,6 +40,24 @@ def test_observation_matches_state(harvest_env, harvest_fns):
     np.testing.assert_allclose(obs[22], np.arccos(cos_angle), atol=1e-4)
 
 
+def test_observed_obstacles_match_c_mujoco(harvest_env):
+    """With ``observe_obstacles`` the observation goes on with each branch's and leaf's
+    centre relative to the fruit and its x and z axes, as C MuJoCo's kinematics place them."""
+    c = harvest_env.config
+    env = mjx_harvest.make("harvest", observe_obstacles=True, control_dt_s=c.control_dt_s, episode_s=c.episode_s)
+    state = jax.jit(env.reset)(jax.random.PRNGKey(2))
+    n = len(harvest_scene.mocap_names(env.config.n_branches, env.config.n_leaves)) - 1
+    assert state.obs.shape == (env.observation_size,) == (23 + 9 * n,)
+    d = mujoco.MjData(env.mj_model)
+    d.qpos[:], d.mocap_pos[:], d.mocap_quat[:] = state.data.qpos, state.data.mocap_pos, state.data.mocap_quat
+    mujoco.mj_kinematics(env.mj_model, d)
+    seen = np.asarray(state.obs[23:]).reshape(n, 9)
+    fruit = np.asarray(state.info["fruit_pos"])
+    for row, body in zip(seen, env.obstacle_bodies):
+        rot = d.xmat[body].reshape(3, 3)
+        np.testing.assert_allclose(row, np.concatenate([d.xpos[body] - fruit, rot[:, 0], rot[:, 2]]), atol=1e-5)
+
+
 def test_reward_is_weighted_sum_of_logged_terms(harvest_env, harvest_fns):
     reset, step = harvest_fns
     state = reset(jax.random.PRNGKey(1))
