@@ -71,12 +71,12 @@ def trace_run(spec: RunSpec) -> tuple[Env, list[int], Any, dict[str, jax.stages.
     ``rest_chunk``. The state's shapes are init's traced output, so init is traced once."""
     env, chunked = build_run(spec)
     lengths = chunked.chunk_lengths()
-    traced = {"init": trace_program(over_seeds(chunked.init, spec.seeds), seed_keys(spec))}
+    traced = {"init": trace_program(chunked.init, spec.seeds, seed_keys(spec))}
     like = traced["init"].out_info
     later = {"chunk": (chunked.chunk, (like,)), "evaluate": (chunked.evaluate, (like, eval_keys(spec)))}
     if lengths[-1] != chunked.chunk_train_steps:
         later["rest_chunk"] = (chunked.make_chunk(lengths[-1]), (like,))
-    traced.update({name: trace_program(over_seeds(program, spec.seeds), *args) for name, (program, args) in later.items()})
+    traced.update({name: trace_program(program, spec.seeds, *args) for name, (program, args) in later.items()})
     return env, lengths, like, traced
 
 
@@ -95,9 +95,9 @@ def over_seeds(program: Callable, seeds: int) -> Callable:
     return one_seed
 
 
-def trace_program(program: Callable, *args: Any) -> jax.stages.Traced:
-    """``jax.jit`` of ``program`` traced for ``args`` (not lowered)."""
-    return jax.jit(program).trace(*args)
+def trace_program(program: Callable, seeds: int, *args: Any) -> jax.stages.Traced:
+    """``program`` over ``seeds`` seeds (``over_seeds``) traced for ``args`` [seeds, ...] (not lowered)."""
+    return jax.jit(over_seeds(program, seeds)).trace(*args)
 
 
 def compile_programs(lowered: dict[str, jax.stages.Lowered], workers: int | None = None) -> dict[str, Any]:

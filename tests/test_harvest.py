@@ -137,7 +137,7 @@ def test_collision_ends_the_episode_with_the_penalty_and_names_what_was_hit(harv
 def _crowded(env, data, key):
     """``data`` with the joints moved up to 0.5 rad and every branch and leaf put within 12
     cm of the palm in a random orientation: many robot-obstacle pairs inside each other's
-    bounding spheres at once, where MJX's broad phase (the scene's ``max_geom_pairs``)
+    bounding spheres at once, where MJX's broad phase (the config's ``broad_phase_pairs``)
     would first drop a penetrating pair."""
     k_q, k_pos, k_rot = jax.random.split(key, 3)
     nq, n_obstacles = data.qpos.shape[0], data.mocap_pos.shape[0] - 1  # row 0 is the fruit
