@@ -3,6 +3,9 @@
 - ``osc``: the OSC straight to the fruit: ``x_desired`` = the fruit, ``tau_null = 0``.
 - ``gravity``: ``tau = g(q)``: OSC gains kp = kd = 0 and ``tau_null = 0`` leave exactly the
   gravity compensation, so the arm holds still and never harvests.
+
+``approach_policy`` (not in the paper) is a scripted family for probing the scene: the OSC
+first aims at a point beside the fruit, then at the fruit (``benchmarks/harvest_approaches.py``).
 """
 
 from typing import NamedTuple
@@ -37,3 +40,19 @@ def baselines(env) -> dict[str, Baseline]:
         "osc": Baseline(zero, {}),
         "gravity": Baseline(zero, {"kp": 0.0, "kd": 0.0}),
     }
+
+
+def approach_policy(action_size: int, offset: jax.Array, approach_steps: int):
+    """A batched policy that aims the OSC at ``fruit + offset * target_offset_m`` for the
+    first ``approach_steps`` agent steps of an episode, then at the fruit; ``tau_null = 0``.
+
+    ``offset`` [3] in [-1, 1] (world axes) may be traced, so one compiled program serves
+    many offsets under ``jax.vmap``; ``offset = 0`` is the ``osc`` baseline.
+    """
+
+    def policy(state: State) -> jax.Array:
+        early = (state.info["steps"] < approach_steps)[:, None]  # [batch, 1]
+        aim = jnp.where(early, jnp.asarray(offset, jnp.float32), 0.0)  # [batch, 3]
+        return jnp.concatenate([aim, jnp.zeros((aim.shape[0], action_size - 3))], axis=1)
+
+    return policy

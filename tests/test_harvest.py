@@ -283,3 +283,15 @@ def test_table_row_counts_collisions_by_kind():
     row = harvest_table.summarise(totals)
     assert row["collision_rate"] == 0.5
     assert row["collision_rate_by_kind"] == {"self": 0.0, "floor": 0.0, "stem": 0.0, "branch": 0.5, "leaf": 0.25}
+
+
+def test_approach_policy_aims_beside_the_fruit_then_at_it():
+    from types import SimpleNamespace
+
+    from mjx_harvest.envs.harvest_baselines import approach_policy
+
+    policy = approach_policy(10, jnp.array([-1.0, 0.5, 0.0]), approach_steps=2)
+    actions = np.asarray(policy(SimpleNamespace(info={"steps": jnp.array([0, 1, 2, 7])})))
+    expected = np.zeros((4, 10))
+    expected[:2, :3] = [-1.0, 0.5, 0.0]
+    np.testing.assert_array_equal(actions, expected)
