@@ -8,7 +8,7 @@
 set -uo pipefail
 RUNS=${RUNS:-runs}
 TRAIN_S=${TRAIN_S:-380}
-OUT=${TABLE:-runs/eval/harvest_sight_table.json}
+TABLE=${TABLE:-runs/eval/harvest_sight_table.json}
 for row in ppo_blind ppo_sees; do
   sight=$([ "$row" = ppo_sees ] && echo true || echo false)
   timeout -s INT -k 20 "$TRAIN_S" python -m mjx_harvest train harvest --algo ppo --total-env-steps 2048000 \
@@ -16,4 +16,4 @@ for row in ppo_blind ppo_sees; do
   python -m mjx_harvest export "$RUNS/$row" || exit
 done
 python -m mjx_harvest eval harvest --episodes 1000 --policy "ppo_blind=$RUNS/ppo_blind" \
-  "ppo_sees=$RUNS/ppo_sees" --out "$OUT"
+  "ppo_sees=$RUNS/ppo_sees" --out "$TABLE"
