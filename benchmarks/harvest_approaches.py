@@ -35,13 +35,11 @@ from rich.console import Console
 from rich.progress import track
 from rich.table import Table
 
+from mjx_harvest.envs import harvest_table
 from mjx_harvest.envs.harvest_baselines import approach_policy
 from mjx_harvest.envs.harvest_scene import COLLISION_KINDS
 from mjx_harvest.evaluate import make_evaluate
 from mjx_harvest.provenance import provenance, write_json
-
-METRICS = ("success", "collision", "time_s", *(f"collision_{kind}" for kind in COLLISION_KINDS))
-
 
 def directions() -> tuple[list[str], np.ndarray]:
     """Labels and [15, 3] unit offsets: none, the six axes, the eight corner diagonals."""
@@ -58,22 +56,19 @@ def make_run(env, episodes: int, approach_steps: int, key: jax.Array):
     offset on the same layouts."""
 
     def one(offset):
-        totals = make_evaluate(env, approach_policy(env.action_size, offset, approach_steps), episodes)(key)
-        return {m: totals[m] for m in METRICS}
+        return make_evaluate(env, approach_policy(env.action_size, offset, approach_steps), episodes)(key)
 
     return jax.jit(jax.vmap(one))
 
 
 def summarise(labels: list[str], offsets: np.ndarray, totals: dict[str, np.ndarray]) -> dict:
-    """Per-direction rates and the blind (best single direction) and seeing (any) shares."""
-    success = totals["success"]
-    rows = [{"direction": label, "offset": offsets[i].round(4).tolist(), "success_rate": float(success[i].mean()),
-             "collision_rate": float(totals["collision"][i].mean()), "time_s": float(totals["time_s"][i].mean()),
-             "collision_rate_by_kind": {k: float(totals[f"collision_{k}"][i].mean()) for k in COLLISION_KINDS}}
-            for i, label in enumerate(labels)]
-    best = int(np.argmax(success.mean(axis=1)))
+    """Per-direction rows (``harvest_table``'s) and the blind (best single direction) and
+    seeing (any) shares; ``totals`` holds [directions, episodes] per metric."""
+    rows = [{"direction": label, "offset": offsets[i].round(4).tolist(),
+             **harvest_table.summarise({k: v[i] for k, v in totals.items()})} for i, label in enumerate(labels)]
+    best = int(np.argmax([r["success_rate"] for r in rows]))
     return {"rows": rows, "best_direction": labels[best], "best_direction_success_rate": rows[best]["success_rate"],
-            "any_direction_success_rate": float(success.max(axis=0).mean())}
+            "any_direction_success_rate": float((totals["success"].max(axis=0) > 0).mean())}
 
 
 def main(episodes: int = 128, approach_steps: int = 2, episode_s: float = 4.0, group: int = 5, seed: int = 0,
@@ -96,7 +91,7 @@ def main(episodes: int = 128, approach_steps: int = 2, episode_s: float = 4.0, g
     run = make_run(env, episodes, approach_steps, jax.random.PRNGKey(seed))
     parts = [jax.device_get(run(jnp.asarray(offsets[i:i + group], jnp.float32)))
              for i in track(range(0, len(offsets), group), description="directions")]
-    totals = {m: np.concatenate([p[m] for p in parts]) for m in METRICS}
+    totals = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
     summary = summarise(labels, offsets, totals)
     write_json(out, {**provenance(), "episodes": episodes, "approach_steps": approach_steps,
                      "episode_s": episode_s, "seed": seed, **summary})

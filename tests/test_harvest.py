@@ -1,6 +1,7 @@
 """The harvest task: observation, reward terms, termination, layouts and parameters."""
 
 import copy
+from types import SimpleNamespace
 
 import jax
 import jax.numpy as jnp
@@ -11,6 +12,7 @@ from mujoco import mjx
 
 import mjx_harvest
 from mjx_harvest.envs import harvest_scene, harvest_table
+from mjx_harvest.envs.harvest_baselines import approach_policy
 from mjx_harvest.envs.harvest import START_CLEARANCE_M
 from mjx_harvest.wrappers import Batched
 
@@ -286,10 +288,6 @@ def test_table_row_counts_collisions_by_kind():
 
 
 def test_approach_policy_aims_beside_the_fruit_then_at_it():
-    from types import SimpleNamespace
-
-    from mjx_harvest.envs.harvest_baselines import approach_policy
-
     policy = approach_policy(10, jnp.array([-1.0, 0.5, 0.0]), approach_steps=2)
     actions = np.asarray(policy(SimpleNamespace(info={"steps": jnp.array([0, 1, 2, 7])})))
     expected = np.zeros((4, 10))
