@@ -41,6 +41,7 @@ from mjx_harvest.envs.harvest_scene import COLLISION_KINDS
 from mjx_harvest.evaluate import make_evaluate
 from mjx_harvest.provenance import provenance, write_json
 
+
 def directions() -> tuple[list[str], np.ndarray]:
     """Labels and [15, 3] unit offsets: none, the six axes, the eight corner diagonals."""
     axes = [np.eye(3)[i] * s for i in range(3) for s in (-1, 1)]
