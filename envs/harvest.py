@@ -168,12 +168,15 @@ class HarvestEnv(MjxEnv):
         return State(data=data, obs=self._observe(data, layout.fruit_pos), reward=zero,
                      done=zero, metrics=metrics, info=info, params=params)
 
-    def _place(self, key: jax.Array, blank: mjx.Data):
+    def _sample_layout(self, key: jax.Array) -> scene.Layout:
         c = self.config
-        layout = scene.sample_layout(
+        return scene.sample_layout(
             key, jnp.asarray(c.fruit_low_m), jnp.asarray(c.fruit_high_m),
             c.n_branches, c.n_leaves, c.branch_gap_m, c.leaf_gap_m,
         )
+
+    def _place(self, key: jax.Array, blank: mjx.Data):
+        layout = self._sample_layout(key)
         data = blank.replace(mocap_pos=layout.mocap_pos, mocap_quat=layout.mocap_quat)
         return layout, mjx.forward(self.model, data)
 
@@ -184,6 +187,8 @@ class HarvestEnv(MjxEnv):
         one if none is, which then shows as an early collision). The first draw is the
         loop's first pass, from a zero placeholder, so that a program holds one copy of
         ``mjx.forward`` (its collision detection is most of what a reset costs to compile).
+        The placeholder's data is ``blank`` itself (``mjx.forward`` keeps every field's
+        shape), so that a trace of the reset runs ``mjx.forward``'s Python once, not twice.
         """
 
         def clear(data):
@@ -198,9 +203,9 @@ class HarvestEnv(MjxEnv):
             key, sub = jax.random.split(key)
             return (tries + 1, key, *self._place(sub, blank))
 
-        placed = jax.eval_shape(self._place, key, blank)
-        placeholder = jax.tree.map(lambda s: jnp.zeros(s.shape, s.dtype), placed)
-        _, _, layout, data = jax.lax.while_loop(cond, body, (jnp.zeros((), jnp.int32), key, *placeholder))
+        layout_like = jax.eval_shape(self._sample_layout, key)
+        placeholder = jax.tree.map(lambda s: jnp.zeros(s.shape, s.dtype), layout_like)
+        _, _, layout, data = jax.lax.while_loop(cond, body, (jnp.zeros((), jnp.int32), key, placeholder, blank))
         return layout, data
 
     def _observe(self, data: mjx.Data, fruit_pos: jax.Array) -> jax.Array:
