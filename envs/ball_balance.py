@@ -311,6 +311,15 @@ class BallBalanceEnv(MjxEnv):
         """[2] ``pd_clear``'s wrist action for one (unbatched) state: the residual mode's a = 0."""
         return self._pd_clear(state.replace(obs=state.obs[None]))[0]
 
+    def guide_action(self, state: State) -> jax.Array:
+        """[2] ``pd_clear`` as the agent's action: its wrist action, or 0 in the residual mode."""
+        if self.config.action_mode == "osc":
+            raise NotImplementedError("ball_balance's osc action mode has no scripted controller to guide "
+                                      "training: set guide_envs=0, or action_mode to wrist or wrist_residual")
+        if self.config.action_mode == "wrist_residual":
+            return jnp.zeros(self.action_size)
+        return self.base_action(state)
+
     def step(self, state: State, action: jax.Array) -> State:
         nan_action = jnp.any(jnp.isnan(action))
         action = jnp.clip(jnp.where(nan_action, 0.0, action), -1.0, 1.0)

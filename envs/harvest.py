@@ -235,6 +235,10 @@ class HarvestEnv(MjxEnv):
     def _collision_kinds(kinds: jax.Array) -> dict[str, jax.Array]:
         return {f"collision_{name}": kinds[i] for i, name in enumerate(scene.COLLISION_KINDS)}
 
+    def guide_action(self, state: State) -> jax.Array:
+        """[act] the OSC baseline: 0, the target on the fruit and no null-space torque."""
+        return jnp.zeros(self.action_size)
+
     def osc_targets(self, action: jax.Array, fruit_pos: jax.Array, params: HarvestParams):
         """OSC target x_des [3] (m) and null-space torques [nv] (N m) from ``action``."""
         x_des = fruit_pos + action[:3] * params.target_offset_m

@@ -3,8 +3,8 @@
 A point in the plane moves with velocity ``action * max_speed`` [m/s] toward a random goal.
 Observation [4]: position (2) and goal (2) [m]; action [2] in [-1, 1]; reward per step
 ``-distance`` to the goal [m]; the episode lasts ``episode_steps`` steps (no early end).
-A good policy heads straight for the goal and stays there: with the defaults its return
-is about -4, a random policy's about -50.
+A good policy heads straight for the goal and stays there (``guide_action``): with the
+defaults its return is about -4, a random policy's about -50.
 """
 
 import dataclasses
@@ -68,6 +68,11 @@ class PointReachEnv(Env):
         info = {"key": key, "goal": goal, "steps": jnp.zeros((), jnp.int32), "truncated": zero}
         return State(data=position, obs=jnp.concatenate([position, goal]), reward=zero, done=zero,
                      metrics={"distance_m": jnp.linalg.norm(goal - position)}, info=info, params=params)
+
+    def guide_action(self, state: State) -> jax.Array:
+        """[2] straight for the goal, arriving within a step where it can."""
+        reach = state.params.max_speed * self.config.dt_s
+        return jnp.clip((state.info["goal"] - state.data) / reach, -1.0, 1.0)
 
     def step(self, state: State, action: jax.Array) -> State:
         action = jnp.clip(jnp.nan_to_num(action), -1.0, 1.0)

@@ -76,6 +76,13 @@ class Env(abc.ABC):
         """Number of agents; 1 means no agent axis."""
         return 1
 
+    def guide_action(self, state: State) -> jax.Array:
+        """[act] in [-1, 1]: the task's scripted controller's action for one (unbatched)
+        ``state``, which an off-policy learner's guided envs follow (SAC's ``guide_envs``).
+        Tasks without one raise ``NotImplementedError``."""
+        raise NotImplementedError(f"{type(self).__name__} has no scripted controller to guide training: "
+                                  "set guide_envs=0")
+
     @property
     @abc.abstractmethod
     def episode_length(self) -> int:

@@ -28,6 +28,9 @@ class Wrapper(Env):
     def step(self, state: State, action: jax.Array) -> State:
         return self.env.step(state, action)
 
+    def guide_action(self, state: State) -> jax.Array:
+        return self.env.guide_action(state)
+
     @property
     def observation_size(self) -> int:
         return self.env.observation_size

@@ -401,3 +401,17 @@ def test_residual_mode_at_zero_is_pd_clear(ball_balance_env, ball_balance_fns):
     np.testing.assert_allclose(pushed.metrics["effort"], jnp.sum(expected**2, axis=-1), rtol=1e-5)
     assert residual.action_size == 2 and baselines.baselines(residual) == {}
     assert set(baselines.baselines(env)) == {"pd", "pd_clear"}
+
+
+def test_the_guide_is_pd_clear_as_the_agents_action(ball_balance_env, ball_balance_fns):
+    """SAC's guided envs follow ``pd_clear``: its wrist action in the wrist mode, a = 0 (which
+    is ``pd_clear``) in the residual mode; the OSC mode has none and says so."""
+    env, (reset, _) = ball_balance_env, ball_balance_fns
+    state = reset(jax.random.PRNGKey(6), env.default_params())
+    guide = jax.jit(jax.vmap(env.guide_action))(state)
+    np.testing.assert_allclose(guide, jax.jit(baselines.pd_clear_policy())(state), rtol=1e-5, atol=1e-6)
+    assert float(jnp.abs(guide).max()) > 1e-3
+    residual = mjx_harvest.make("ball_balance", action_mode="wrist_residual")
+    np.testing.assert_array_equal(jax.vmap(residual.guide_action)(state), 0.0)
+    with pytest.raises(NotImplementedError, match="guide_envs=0"):
+        mjx_harvest.make("ball_balance", action_mode="osc").guide_action(state)

@@ -11,7 +11,7 @@ import pytest
 from mujoco import mjx
 
 import mjx_harvest
-from mjx_harvest.envs import harvest_scene, harvest_table
+from mjx_harvest.envs import harvest_baselines, harvest_scene, harvest_table
 from mjx_harvest.envs.harvest_baselines import approach_policy
 from mjx_harvest.envs.harvest import START_CLEARANCE_M
 from mjx_harvest.wrappers import Batched
@@ -40,6 +40,16 @@ def test_observation_matches_state(harvest_env, harvest_fns):
     pointing = np.asarray(d.site_xmat[harvest_env.tcp_site]).reshape(3, 3)[:, 2]
     cos_angle = pointing @ to_fruit / np.linalg.norm(to_fruit)
     np.testing.assert_allclose(obs[22], np.arccos(cos_angle), atol=1e-4)
+
+
+def test_the_guide_is_the_osc_baseline(harvest_env, harvest_fns):
+    """SAC's guided envs on harvest follow the OSC baseline: action 0 (``harvest_baselines``)."""
+    state = harvest_fns[0](jax.random.PRNGKey(0))
+    osc = harvest_baselines.baselines(harvest_env)["osc"]
+    assert osc.param_overrides == {}
+    expected = osc.policy(jax.tree.map(lambda x: x[None], state))[0]
+    assert harvest_env.guide_action(state).shape == expected.shape == (harvest_env.action_size,)
+    np.testing.assert_array_equal(harvest_env.guide_action(state), expected)
 
 
 def test_observed_obstacles_match_c_mujoco(harvest_env):

@@ -276,6 +276,47 @@ def test_warmup_actions_are_uniform_or_the_initial_policys(uniform_warmup):
         np.testing.assert_allclose(action, policy_action, atol=1e-6)
 
 
+def test_guided_envs_follow_the_scripted_controller_and_stay_out_of_the_returns():
+    """point_reach's guide heads for the goal at full speed: with no noise the first two of
+    four envs store exactly that action; the others the uniform warm-up's. A 2-step episode
+    ends in every env at once, and only the two unguided ones count in the returns."""
+    env = mjx_harvest.make("point_reach", episode_steps=2)
+    config = SACConfig().validated(num_envs=4, buffer_size=8, total_env_steps=40, hidden=(8, 8),
+                                   learning_starts=100, guide_envs=2, guide_noise=0.0)
+    setup = make_setup(config, env)
+    ts = init(config, env, jax.random.PRNGKey(0))
+    obs = np.asarray(ts.env_state.obs)
+    step = jax.jit(lambda s: collect(setup, s))
+    ts, _ = step(ts)
+    by_hand = np.clip((obs[:, 2:] - obs[:, :2]) / (1.0 * 0.1), -1.0, 1.0)  # (goal - position) / reach
+    action = np.asarray(ts.buffer.data.action[:4])
+    np.testing.assert_allclose(action[:2], by_hand[:2], atol=1e-6)
+    assert not np.allclose(action[2:], by_hand[2:], atol=1e-2)
+    returns = np.asarray(ts.buffer.data.reward[:4])
+    ts, metrics = step(ts)
+    returns = returns + np.asarray(ts.buffer.data.reward[4:8])
+    assert float(metrics["episodes"]) == 2.0
+    assert float(metrics["returns_sum"]) == pytest.approx(returns[2:].sum(), rel=1e-6)
+
+
+def test_guide_noise_has_its_standard_deviation():
+    env = mjx_harvest.make("point_reach", arena_m=0.01)  # goals within reach: the guide acts well inside [-1, 1]
+    config = SACConfig().validated(num_envs=512, buffer_size=512, total_env_steps=5120, hidden=(8, 8),
+                                   learning_starts=0, guide_envs=511, guide_noise=0.05)
+    setup = make_setup(config, env)
+    ts = init(config, env, jax.random.PRNGKey(1))
+    exact = np.asarray(jax.vmap(env.guide_action)(ts.env_state))
+    ts, _ = jax.jit(lambda s: collect(setup, s))(ts)
+    noise = np.asarray(ts.buffer.data.action[:511]) - exact[:511]
+    assert np.abs(exact).max() < 0.3 and abs(noise.mean()) < 0.01 and noise.std() == pytest.approx(0.05, rel=0.1)
+
+
+def test_guide_envs_need_a_task_with_a_scripted_controller():
+    config = SACConfig().validated(num_envs=2, buffer_size=8, total_env_steps=20, hidden=(8, 8), guide_envs=1)
+    with pytest.raises(NotImplementedError, match="guide_envs=0"):
+        init(config, Cliff(), jax.random.PRNGKey(0))
+
+
 def _first_update_steps(actor_lr_scale: float) -> tuple[float, float]:
     """(largest actor, largest critic) parameter change of one update on a filled buffer."""
     env = mjx_harvest.make("point_reach")
@@ -377,6 +418,7 @@ def test_chunk_traces_once(point_reach):
     ("learning_starts", -1), ("init_alpha", -0.1), ("grad_clip_norm", 0.0),
     ("total_env_steps", 4), ("eval_episodes", 0), ("chunk_train_steps", 0), ("reward_scale", 0.0),
     ("hidden", (64, 0)), ("batch_size", 1.5), ("normalize_obs", 1), ("target_entropy_per_dim", 0.7),
+    ("guide_envs", -1), ("guide_envs", 16), ("guide_noise", -0.1),
 ])
 def test_bad_config_raises_naming_the_field(field, value):
     base = SACConfig().validated(num_envs=16, buffer_size=1000)

@@ -4,7 +4,9 @@ One *train step* steps all ``num_envs`` envs once (adding ``num_envs`` transitio
 replay buffer) and then makes ``updates_per_step`` gradient updates (critic, actor,
 temperature, Polyak), once at least ``learning_starts`` env steps are in the buffer; before
 that, actions are uniform in [-1, 1] (``uniform_warmup``; else the initial policy's own samples,
-as brax's prefill does). A *chunk* is ``chunk_train_steps`` train steps in a
+as brax's prefill does). The first ``guide_envs`` envs follow the task's scripted controller
+(``Env.guide_action``, with noise) all run, a stream of demonstrations into the buffer that
+``bc_weight`` can pull the actor toward. A *chunk* is ``chunk_train_steps`` train steps in a
 ``lax.scan``. Both ways of running share that code (DESIGN.md §2 rule 5):
 
 >>> train = make_train(config, env, on_progress=print)      # the whole run, one program
@@ -61,6 +63,8 @@ class SACConfig(TaskConfig):
     updates_per_step: int = 8  # gradient updates per train step (per step of all N envs)
     learning_starts: int = 10_000  # env steps collected before the first update
     uniform_warmup: bool = True  # before learning_starts: uniform actions in [-1, 1]; False: the policy samples
+    guide_envs: int = 0  # of the num_envs, these follow the task's scripted controller all run (guide_action)
+    guide_noise: float = 0.1  # standard deviation of the Gaussian noise on the guided envs' actions
     hidden: tuple[int, ...] = (256, 256)  # actor and critic hidden layer sizes
     init_log_std: float = INIT_LOG_STD  # the untrained actor's log std (-1.5: 0.22 in pre-tanh units)
     normalize_obs: bool = True  # running mean / std of observations
@@ -86,6 +90,9 @@ class SACConfig(TaskConfig):
         require(self.total_env_steps >= self.num_envs, "total_env_steps",
                 f">= num_envs ({self.num_envs})", self.total_env_steps)
         require(self.learning_starts >= 0, "learning_starts", ">= 0", self.learning_starts)
+        require(0 <= self.guide_envs < self.num_envs, "guide_envs", f"in [0, num_envs) = [0, {self.num_envs})",
+                self.guide_envs)
+        require(self.guide_noise >= 0, "guide_noise", ">= 0", self.guide_noise)
         require(self.bc_weight >= 0, "bc_weight", ">= 0", self.bc_weight)
         require(self.target_entropy_per_dim < math.log(2.0), "target_entropy_per_dim",
                 "below log 2 (0.693), a uniform action's entropy", self.target_entropy_per_dim)
@@ -125,6 +132,7 @@ class SACSetup:
 
     config: SACConfig
     env: Env  # the batched training env
+    guide: Callable[[State], jax.Array]  # batched state [N] -> the scripted controller's actions [N, act]
     networks: SACNetworks
     actor_optimizer: optax.GradientTransformation
     critic_optimizer: optax.GradientTransformation
@@ -141,12 +149,15 @@ def _networks(config: SACConfig, env: Env) -> SACNetworks:
 def make_setup(config: SACConfig, env: Env) -> SACSetup:
     """Checks ``config`` and builds the training env, networks and optimizers for bare ``env``."""
     config.check()
+    if config.guide_envs:  # a task without a scripted controller says so now, not in the chunk's trace
+        jax.eval_shape(env.guide_action, jax.eval_shape(env.reset, jax.random.PRNGKey(0)))
     networks = _networks(config, env)
 
     def clipped_adam(learning_rate: float) -> optax.GradientTransformation:
         return optax.chain(optax.clip_by_global_norm(config.grad_clip_norm), optax.adam(learning_rate))
 
-    return SACSetup(config=config, env=training_env(env, config.num_envs), networks=networks,
+    return SACSetup(config=config, env=training_env(env, config.num_envs), guide=jax.vmap(env.guide_action),
+                    networks=networks,
                     actor_optimizer=clipped_adam(config.learning_rate * config.actor_lr_scale),
                     critic_optimizer=clipped_adam(config.learning_rate),
                     alpha_optimizer=optax.adam(config.learning_rate),
@@ -196,10 +207,21 @@ def make_transition(obs: jax.Array, action: jax.Array, next_state: State) -> Tra
                       next_obs=next_state.info["final_obs"], terminated=terminated)
 
 
+def _guided(setup: SACSetup, ts: TrainState, action: jax.Array, key: jax.Array) -> jax.Array:
+    """``action`` [N, act] with its first ``guide_envs`` rows replaced by the scripted
+    controller's actions plus N(0, ``guide_noise``^2) noise, clipped to [-1, 1]."""
+    config = setup.config
+    noise = config.guide_noise * jax.random.normal(key, action.shape)
+    guide = jnp.clip(setup.guide(ts.env_state) + noise, -1.0, 1.0)
+    guided = (jnp.arange(config.num_envs) < config.guide_envs)[:, None]
+    return jnp.where(guided, guide, action)
+
+
 def collect(setup: SACSetup, ts: TrainState) -> tuple[TrainState, Metrics]:
     """Steps all N envs once and adds the N transitions to the buffer.
 
-    Metrics: ``returns_sum`` (sum of the returns of episodes that ended) and ``episodes``.
+    Metrics: ``returns_sum`` (sum of the returns of episodes that ended) and ``episodes``,
+    of the envs the policy drives (not the guided ones).
     """
     config = setup.config
     key, act_key, random_key = jax.random.split(ts.key, 3)
@@ -210,10 +232,12 @@ def collect(setup: SACSetup, ts: TrainState) -> tuple[TrainState, Metrics]:
     if config.uniform_warmup:
         random_action = jax.random.uniform(random_key, policy_action.shape, minval=-1.0, maxval=1.0)
         action = jnp.where(ts.env_steps < config.learning_starts, random_action, policy_action)
+    if config.guide_envs:
+        action = _guided(setup, ts, action, jax.random.fold_in(random_key, 1))
     env_state = setup.env.step(ts.env_state, action)
     episode_return = ts.episode_return + env_state.reward
-    metrics = {"returns_sum": jnp.sum(episode_return * env_state.done),
-               "episodes": jnp.sum(env_state.done)}
+    ended = env_state.done * (jnp.arange(config.num_envs) >= config.guide_envs)
+    metrics = {"returns_sum": jnp.sum(episode_return * ended), "episodes": jnp.sum(ended)}
     obs_stats = update_stats(ts.obs_stats, obs) if config.normalize_obs else ts.obs_stats
     ts = ts.replace(
         buffer=replay.add(ts.buffer, make_transition(obs, action, env_state)),
