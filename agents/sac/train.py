@@ -207,14 +207,18 @@ def make_transition(obs: jax.Array, action: jax.Array, next_state: State) -> Tra
                       next_obs=next_state.info["final_obs"], terminated=terminated)
 
 
+def _guided_rows(config: SACConfig) -> jax.Array:
+    """[N] bool: the envs that follow the scripted controller, the first ``guide_envs``."""
+    return jnp.arange(config.num_envs) < config.guide_envs
+
+
 def _guided(setup: SACSetup, ts: TrainState, action: jax.Array, key: jax.Array) -> jax.Array:
     """``action`` [N, act] with its first ``guide_envs`` rows replaced by the scripted
     controller's actions plus N(0, ``guide_noise``^2) noise, clipped to [-1, 1]."""
     config = setup.config
     noise = config.guide_noise * jax.random.normal(key, action.shape)
     guide = jnp.clip(setup.guide(ts.env_state) + noise, -1.0, 1.0)
-    guided = (jnp.arange(config.num_envs) < config.guide_envs)[:, None]
-    return jnp.where(guided, guide, action)
+    return jnp.where(_guided_rows(config)[:, None], guide, action)
 
 
 def collect(setup: SACSetup, ts: TrainState) -> tuple[TrainState, Metrics]:
@@ -236,7 +240,7 @@ def collect(setup: SACSetup, ts: TrainState) -> tuple[TrainState, Metrics]:
         action = _guided(setup, ts, action, jax.random.fold_in(random_key, 1))
     env_state = setup.env.step(ts.env_state, action)
     episode_return = ts.episode_return + env_state.reward
-    ended = env_state.done * (jnp.arange(config.num_envs) >= config.guide_envs)
+    ended = env_state.done * ~_guided_rows(config)
     metrics = {"returns_sum": jnp.sum(episode_return * ended), "episodes": jnp.sum(ended)}
     obs_stats = update_stats(ts.obs_stats, obs) if config.normalize_obs else ts.obs_stats
     ts = ts.replace(
