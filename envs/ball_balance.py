@@ -218,7 +218,7 @@ class BallBalanceEnv(MjxEnv):
         s = self.config.ball_start_m
         offset = jax.random.uniform(k_ball, (2,), minval=-s, maxval=s)
         qpos = jnp.concatenate([jnp.asarray(self.hold_qpos, jnp.float32), self.ball_start_qpos(offset)])
-        data = mjx.forward(self.model, mjx.make_data(self.model).replace(qpos=qpos))
+        data = self.mjx_forward(mjx.make_data(self.model).replace(qpos=qpos))
         zero = jnp.zeros(())
         info = {"key": key, "steps": jnp.zeros((), jnp.int32), "truncated": zero}
         metrics = {name: zero for name in ("ball_reward", "tilt_rad2", "effort", "ball_dist_m", "collision",
@@ -296,7 +296,7 @@ class BallBalanceEnv(MjxEnv):
         return jnp.any(brick & (contact.dist < 0))
 
     def _physics_step(self, data: mjx.Data, action: jax.Array, params: BallBalanceParams) -> mjx.Data:
-        return mjx.step(self.model, data.replace(ctrl=self.motor_torque(data, action, params)))
+        return self.mjx_step(data.replace(ctrl=self.motor_torque(data, action, params)))
 
     def ball_off(self, ball: jax.Array) -> jax.Array:
         """[] bool: the ball's centre ``ball`` [3] (plate frame, m) is off the plate."""

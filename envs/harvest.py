@@ -178,7 +178,7 @@ class HarvestEnv(MjxEnv):
     def _place(self, key: jax.Array, blank: mjx.Data):
         layout = self._sample_layout(key)
         data = blank.replace(mocap_pos=layout.mocap_pos, mocap_quat=layout.mocap_quat)
-        return layout, mjx.forward(self.model, data)
+        return layout, self.mjx_forward(data)
 
     def _clear_layout(self, key: jax.Array, blank: mjx.Data):
         """A layout whose obstacles keep ``START_CLEARANCE_M`` from the robot at its start.
@@ -253,7 +253,7 @@ class HarvestEnv(MjxEnv):
         tau = control.osc_torque(self.model, data, self.tcp_site, x_des, tau_null, params.kp, params.kd,
                                  coriolis=self.config.coriolis)
         tau = jnp.clip(tau, -self.torque_limit_nm, self.torque_limit_nm)
-        data = mjx.step(self.model, data.replace(ctrl=tau))
+        data = self.mjx_step(data.replace(ctrl=tau))
         return data, tau
 
     def step(self, state: State, action: jax.Array) -> State:
