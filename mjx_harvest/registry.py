@@ -1,6 +1,7 @@
 """The registry of tasks: ``make(name, **overrides)`` builds a registered env."""
 
 import dataclasses
+import functools
 from typing import Any, Callable
 
 from mjx_harvest.env import Env
@@ -49,9 +50,17 @@ def make_config(name: str, **overrides: Any) -> Any:
 
 
 def make(name: str, **overrides: Any) -> Env:
-    """Builds task ``name`` with its default config updated by ``overrides``.
+    """Task ``name`` with its default config updated by ``overrides``.
+
+    Envs never change after they are built, so one env serves every call with the same
+    task and config: programs built from separate calls (a training run and a later
+    evaluation) share the env's traces (``MjxEnv.mjx_step``) and its MJCF is parsed once.
 
     >>> env = make("harvest", null_space=False)
     """
-    config = make_config(name, **overrides)
+    return _build(name, make_config(name, **overrides))
+
+
+@functools.cache
+def _build(name: str, config: Any) -> Env:
     return _REGISTRY[name][0](config)

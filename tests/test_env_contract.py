@@ -7,11 +7,14 @@ import numpy as np
 import pytest
 
 import mjx_harvest
+from conftest import FAST_HARVEST
 from mjx_harvest.wrappers import AutoReset, Batched
 
-# Per task, overrides that keep the contract test CPU-sized without changing what it checks.
-CONTRACT_OVERRIDES = {"harvest": dict(control_dt_s=0.02, episode_s=0.06), "ball_balance": dict(episode_s=0.05)}
-BATCH = 3
+# Per task, overrides that keep the contract test CPU-sized without changing what it checks;
+# harvest's and the batch size are the other tests' (conftest.FAST_HARVEST, four episodes),
+# so that the programs here reuse their env's traces.
+CONTRACT_OVERRIDES = {"harvest": FAST_HARVEST, "ball_balance": dict(episode_s=0.05)}
+BATCH = 4
 
 
 def _finite(tree) -> bool:

@@ -280,6 +280,13 @@ def test_bad_config_names_the_field(overrides, message):
         mjx_harvest.make("harvest", **overrides)
 
 
+def test_make_shares_one_env_per_config(harvest_env):
+    """The conftest's task and config again: the same env, hence its traces; another
+    config: another env."""
+    assert mjx_harvest.make("harvest", control_dt_s=0.02, episode_s=0.2) is harvest_env
+    assert mjx_harvest.make("harvest", control_dt_s=0.02, episode_s=0.2, kp=50) is not harvest_env
+
+
 def test_unknown_task_lists_the_registered_ones():
     with pytest.raises(ValueError, match="registered tasks: ball_balance, harvest, point_reach"):
         mjx_harvest.make("harvset")
