@@ -11,6 +11,7 @@ import pytest
 from mujoco import mjx
 
 import mjx_harvest
+from conftest import FAST_HARVEST
 from mjx_harvest.envs import harvest_baselines, harvest_scene, harvest_table
 from mjx_harvest.envs.harvest_baselines import approach_policy
 from mjx_harvest.envs.harvest import START_CLEARANCE_M
@@ -283,8 +284,8 @@ def test_bad_config_names_the_field(overrides, message):
 def test_make_shares_one_env_per_config(harvest_env):
     """The conftest's task and config again: the same env, hence its traces; another
     config: another env."""
-    assert mjx_harvest.make("harvest", control_dt_s=0.02, episode_s=0.2) is harvest_env
-    assert mjx_harvest.make("harvest", control_dt_s=0.02, episode_s=0.2, kp=50) is not harvest_env
+    assert mjx_harvest.make("harvest", **FAST_HARVEST) is harvest_env
+    assert mjx_harvest.make("harvest", **FAST_HARVEST, kp=50) is not harvest_env
 
 
 def test_unknown_task_lists_the_registered_ones():
