@@ -17,12 +17,12 @@ class MjxEnv(Env):
 
     ``mjx_step(data)`` and ``mjx_forward(data)`` are ``mjx.step`` and ``mjx.forward`` on the
     model under ``jax.jit``, made once per env. They stay pure functions that ``vmap``,
-    ``scan`` and ``jit`` pass through, and XLA inlines them, so compiled programs are
-    unchanged; what the ``jit`` buys is JAX's trace cache: every program built on this env
-    (a reset, a batched step, a training chunk, an evaluation) reuses one trace of MJX's
-    physics, and of its ``vmap``, instead of tracing it again (about 10 s per harvest
-    program on two CPU cores, most of a test's time when compiled programs come from the
-    persistent cache).
+    ``scan`` and ``jit`` pass through, and XLA inlines them (no call is left in a compiled
+    program, though its optimised HLO is not identical). What the ``jit`` buys is JAX's
+    trace cache: every program built on this env (a reset, a batched step, a training
+    chunk, an evaluation) reuses one trace of MJX's physics, and of its ``vmap``, instead
+    of tracing it again (about 10 s per harvest program on two CPU cores, most of a test's
+    time when compiled programs come from the persistent cache).
     """
 
     def __init__(self, config: Any, mj_model: mujoco.MjModel):
