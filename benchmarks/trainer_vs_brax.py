@@ -9,8 +9,9 @@ number of envs, the same learner settings (the platform's preset from
 argument names, ``brax_settings``), the same evaluation interval (``--eval-every-env-steps``)
 and the same number of deterministic evaluation episodes:
 
-- ours: the learner's ``make_chunked`` with a chunk of one evaluation interval; after each
-  chunk ``make_evaluate`` plays the deterministic policy.
+- ours: the learner's ``make_chunked`` with a chunk of one evaluation interval, its
+  programs compiled ahead of time side by side as ``mjx-harvest train`` compiles them;
+  after each chunk ``Chunked.evaluate`` plays the deterministic policy.
 - brax: ``brax.training.agents.<algo>.train.train`` on ``brax_adapter.BraxAdapter(env)``,
   ``num_evals`` set so that one epoch is one evaluation interval, ``deterministic_eval``
   on; its ``progress_fn`` records each evaluation.
@@ -26,8 +27,8 @@ Measured per run:
 - ``env_steps_per_s``: training throughput, evaluation excluded: the env steps between the
   first evaluation past warm-up and the last one over the training time between them (ours:
   the timed chunks; brax: its ``training/walltime``, the timed epochs). Warm-up is the
-  first interval (it compiles) and SAC's random-action prefill (``learning_starts``); null
-  with fewer than two evaluations after it.
+  first interval (brax compiles in it; ours compiled before it) and SAC's random-action
+  prefill (``learning_starts``); null with fewer than two evaluations after it.
 
 The JSON is written after every run. Per algorithm it holds each trainer's best run (the
 first to reach the target, else the best value); ``sweep`` holds every run with its curve.
@@ -62,9 +63,9 @@ from brax_adapter import BraxAdapter  # noqa: E402
 from mjx_harvest import train_presets  # noqa: E402
 from mjx_harvest.algorithms import get_algorithm  # noqa: E402
 from mjx_harvest.env import Env  # noqa: E402
-from mjx_harvest.evaluate import make_evaluate  # noqa: E402
 from mjx_harvest.overrides import parse_overrides  # noqa: E402
 from mjx_harvest.provenance import provenance, write_json  # noqa: E402
+from mjx_harvest.trainer import compile_programs  # noqa: E402
 
 ALGOS = ("sac", "ppo")
 TRAINERS = ("ours", "brax")
@@ -195,20 +196,26 @@ BRIDGES = {
 }
 
 
-def evaluate_deterministic(algo: str, config, env: Env, episodes: int, state, key: jax.Array) -> dict:
-    """``make_evaluate``'s per-episode totals [episodes] of ``state``'s deterministic policy."""
-    act = get_algorithm(algo).deterministic_policy(config, env, state)
-    return make_evaluate(env, lambda s: act(s.obs), episodes)(key)
+def compile_ours(chunked, seed: int) -> tuple[Any, Any, Any, jax.Array, jax.Array]:
+    """(init, chunk, evaluate, init key, evaluation key): ``chunked``'s programs traced one
+    after the other and compiled side by side before the first runs, as ``mjx-harvest train``
+    compiles them (``trainer.compile_programs``)."""
+    init_key, eval_key = jax.random.split(jax.random.PRNGKey(seed))
+    init = jax.jit(chunked.init).trace(init_key)
+    like = init.out_info
+    traced = {"init": init, "chunk": jax.jit(chunked.chunk, donate_argnums=0).trace(like),
+              "evaluate": jax.jit(chunked.evaluate).trace(like, eval_key)}
+    compiled = compile_programs({name: program.lower() for name, program in traced.items()})
+    return compiled["init"], compiled["chunk"], compiled["evaluate"], init_key, eval_key
 
 
 def run_ours(env: Env, algo: str, run: Run, config, seed: int) -> Run:
-    """Our trainer: chunks of train steps, each followed by an evaluation, until ``run`` stops."""
+    """Our trainer: chunks of train steps, each followed by an evaluation of the
+    deterministic policy (``Chunked.evaluate``), until ``run`` stops."""
     start = time.perf_counter()
     chunked = get_algorithm(algo).make_chunked(config, env)
-    chunk = jax.jit(chunked.chunk, donate_argnums=0)
-    evaluate = jax.jit(functools.partial(evaluate_deterministic, algo, config, env, config.eval_episodes))
-    init_key, eval_key = jax.random.split(jax.random.PRNGKey(seed))
-    state = jax.jit(chunked.init)(init_key)
+    init, chunk, evaluate, init_key, eval_key = compile_ours(chunked, seed)
+    state = init(init_key)
     train_s = 0.0
     for _ in range(chunked.num_train_steps // chunked.chunk_train_steps):
         chunk_start = time.perf_counter()
