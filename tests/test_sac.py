@@ -63,7 +63,7 @@ def test_critic_loss_by_hand():
     nets = stub_networks()
     q = jnp.array([[2.5, 3.0], [2.0, 1.0], [-2.0, -1.81]])
     batch = losses.Transition(obs=jnp.zeros((3, 1)), action=jnp.zeros((3, 1)), reward=REWARD,
-                              next_obs=jnp.zeros((3, 1)), terminated=TERMINATED)
+                              next_obs=jnp.zeros((3, 1)), terminated=TERMINATED, ended=TERMINATED)
     actor = {"action": jnp.zeros((3, 1)), "log_prob": NEXT_LOG_PROB}
     loss_fn = lambda critic: losses.critic_loss(  # noqa: E731
         critic, {"q": NEXT_Q}, actor, nets, batch, jax.random.PRNGKey(0), ALPHA, GAMMA)
@@ -247,6 +247,7 @@ def test_collect_marks_terminations_not_truncations(task):
     assert int(ts.buffer.size) == 6 and float(metrics["episodes"]) == 3.0
     np.testing.assert_array_equal(data.terminated[:3], 0.0)
     np.testing.assert_array_equal(data.terminated[3:6], 1.0 if task == "cliff" else 0.0)
+    np.testing.assert_array_equal(data.ended[:6], [0.0] * 3 + [1.0] * 3)  # every end, truncations too
     # next_obs of the last step is the old episode's final obs, not the fresh reset obs.
     assert not np.allclose(data.next_obs[3:6], ts.env_state.obs)
     if task == "cliff":
@@ -390,9 +391,10 @@ def test_vmap_over_seeds(point_reach):
     assert returns[0] != returns[1] and np.all(returns > THRESHOLD), returns
 
 
-def test_chunk_traces_once(point_reach):
-    config = SACConfig().validated(num_envs=4, total_env_steps=400, buffer_size=64, batch_size=8,
-                                   hidden=(8, 8), learning_starts=8, chunk_train_steps=3)
+@pytest.mark.parametrize("n_step", [1, 3])
+def test_chunk_traces_once(point_reach, n_step):
+    config = SACConfig().validated(num_envs=4, total_env_steps=400, buffer_size=66, batch_size=8,
+                                   hidden=(8, 8), learning_starts=8, chunk_train_steps=3, n_step=n_step)
     chunked = make_chunked(config, point_reach)
     traces = []
 
@@ -405,7 +407,8 @@ def test_chunk_traces_once(point_reach):
     ts, _ = chunk(ts)
     ts, metrics = chunk(ts)
     assert int(ts.env_steps) == 24 and int(ts.update_steps) > 0
-    assert len(traces) == 1
+    assert len(traces) == 1 and ts.buffer.capacity == (66 if n_step == 1 else 64)
+    assert np.isfinite(float(metrics["critic_loss"]))
 
 # ---------------------------------------------------------------------------------------
 # Config checks.

@@ -14,12 +14,13 @@ from mjx_harvest.agents.sac.networks import Params, SACNetworks
 
 @struct.dataclass
 class Transition:
-    """One env step (leaves gain leading axes [B] in a batch).
+    """One env step, or n of them (``n_step``) (leaves gain leading axes [B] in a batch).
 
     obs [obs], action [act], reward [], next_obs [obs] (the episode's true next observation,
     also at a time limit), terminated [] float: 1.0 only when the episode ended for a reason
     other than its time limit, so that bootstrapping stops at terminations and not at
-    truncations.
+    truncations; ended [] float: 1.0 when the episode ended for any reason (where an n-step
+    sum stops).
     """
 
     obs: jax.Array
@@ -27,26 +28,28 @@ class Transition:
     reward: jax.Array
     next_obs: jax.Array
     terminated: jax.Array
+    ended: jax.Array
 
 
 def soft_bellman_target(
     reward: jax.Array, terminated: jax.Array, next_q: jax.Array, next_log_prob: jax.Array,
-    alpha: jax.Array, gamma: float,
+    alpha: jax.Array, gamma: float | jax.Array,
 ) -> jax.Array:
-    """``r + gamma (1 - terminated) (min(q1', q2') - alpha log pi(a'|s'))``: [B], next_q [B, 2]."""
+    """``r + gamma (1 - terminated) (min(q1', q2') - alpha log pi(a'|s'))``: [B], next_q [B, 2];
+    ``gamma`` a scalar or [B] (an n-step transition's gamma^m)."""
     soft_value = jnp.min(next_q, axis=-1) - alpha * next_log_prob
     return reward + gamma * (1.0 - terminated) * soft_value
 
 
 def critic_loss(
     critic_params: Params, target_critic_params: Params, actor_params: Params,
-    networks: SACNetworks, batch: Transition, key: jax.Array, alpha: jax.Array, gamma: float,
+    networks: SACNetworks, batch: Transition, key: jax.Array, alpha: jax.Array, gamma: float | jax.Array,
     reward_scale: float = 1.0,
 ) -> tuple[jax.Array, dict[str, jax.Array]]:
     """Twin-critic soft Bellman error: ``sum over twins of 0.5 mean_B (Q_i(s, a) - y)^2``.
 
     ``y`` (no gradient) uses a fresh action ``a' ~ pi(.|s')`` and the target critics; the
-    reward is multiplied by ``reward_scale``.
+    reward is multiplied by ``reward_scale``; ``gamma`` a scalar or [B] (``soft_bellman_target``).
     """
     next_action, next_log_prob = networks.sample(actor_params, batch.next_obs, key)
     next_q = networks.q(target_critic_params, batch.next_obs, next_action)

@@ -48,8 +48,14 @@ def add(buffer: ReplayBuffer, transitions: Any) -> ReplayBuffer:
     )
 
 
+def sample_slots(buffer: ReplayBuffer, key: jax.Array, batch_size: int) -> jax.Array:
+    """[batch_size] int32 slots drawn uniformly, with replacement, from the filled ones (slot
+    0 while the buffer is empty)."""
+    return jax.random.randint(key, (batch_size,), 0, jnp.maximum(buffer.size, 1))
+
+
 def sample(buffer: ReplayBuffer, key: jax.Array, batch_size: int) -> Any:
-    """``batch_size`` items [batch_size, ...] drawn uniformly, with replacement, from the filled
-    slots (slot 0, all zeros, while the buffer is empty)."""
-    slots = jax.random.randint(key, (batch_size,), 0, jnp.maximum(buffer.size, 1))
+    """``batch_size`` items [batch_size, ...] at ``sample_slots`` (all zeros while the buffer
+    is empty)."""
+    slots = sample_slots(buffer, key, batch_size)
     return jax.tree.map(lambda store: store[slots], buffer.data)

@@ -2,12 +2,13 @@
 
 One *train step* steps all ``num_envs`` envs once (adding ``num_envs`` transitions to the
 replay buffer) and then makes ``updates_per_step`` gradient updates (critic, actor,
-temperature, Polyak), once at least ``learning_starts`` env steps are in the buffer; before
-that, actions are uniform in [-1, 1] (``uniform_warmup``; else the initial policy's own samples,
-as brax's prefill does). The first ``guide_envs`` envs follow the task's scripted controller
-(``Env.guide_action``, with noise) all run, a stream of demonstrations into the buffer that
-``bc_weight`` can pull the actor toward. A *chunk* is ``chunk_train_steps`` train steps in a
-``lax.scan``. Both ways of running share that code (DESIGN.md §2 rule 5):
+temperature, Polyak; the critics' targets ``n_step`` steps long, ``n_step.py``), once at
+least ``learning_starts`` env steps are in the buffer; before that, actions are uniform in
+[-1, 1] (``uniform_warmup``; else the initial policy's own samples, as brax's prefill does).
+The first ``guide_envs`` envs follow the task's scripted controller (``Env.guide_action``,
+with noise) all run, a stream of demonstrations into the buffer that ``bc_weight`` can pull
+the actor toward. A *chunk* is ``chunk_train_steps`` train steps in a ``lax.scan``. Both
+ways of running share that code (DESIGN.md §2 rule 5):
 
 >>> train = make_train(config, env, on_progress=print)      # the whole run, one program
 >>> train_state, metrics = jax.jit(train)(key)               # or jax.vmap(train)(keys)
@@ -33,6 +34,7 @@ from mjx_harvest.agents import chunks
 from mjx_harvest.agents.running_stats import RunningStats, init_stats, normalize, update_stats
 from mjx_harvest.agents.sac import replay
 from mjx_harvest.agents.sac.losses import Transition, actor_loss, alpha_loss, critic_loss, soft_update
+from mjx_harvest.agents.sac.n_step import sample_n_step
 from mjx_harvest.agents.sac.networks import (
     INIT_LOG_STD, LOG_STD_MAX, LOG_STD_MIN, Params, SACNetworks, make_inference_fn, make_sac_networks)
 from mjx_harvest.config import TaskConfig, require
@@ -50,12 +52,13 @@ class SACConfig(TaskConfig):
 
     num_envs: int = 32  # envs stepped side by side, feeding one buffer
     total_env_steps: int = 1_000_000  # transitions collected over the run (all envs)
-    buffer_size: int = 1_000_000  # replay capacity in transitions; always sized explicitly
+    buffer_size: int = 1_000_000  # replay capacity in transitions (n_step > 1: cut to a multiple of num_envs)
     batch_size: int = 128
     learning_rate: float = 1e-4  # Adam, for actor, critics and temperature
     actor_lr_scale: float = 1.0  # the actor's Adam rate is learning_rate times this
     grad_clip_norm: float = 1.0  # global-norm clip of actor and critic gradients
     gamma: float = 0.99
+    n_step: int = 1  # steps of the critic's target (agents/sac/n_step.py); 1: one-step SAC
     tau: float = 0.005  # Polyak rate of the target critics
     init_alpha: float = 1.0  # initial temperature
     target_entropy_per_dim: float = -1.0  # the temperature's target entropy [nats] per action dimension
@@ -77,8 +80,14 @@ class SACConfig(TaskConfig):
         """Train steps in the run: ``total_env_steps // num_envs``."""
         return self.total_env_steps // self.num_envs
 
+    @property
+    def replay_capacity(self) -> int:
+        """The buffer's slots: ``buffer_size``, cut to a multiple of ``num_envs`` for n-step
+        targets, which find an env's next transition ``num_envs`` slots on."""
+        return self.buffer_size if self.n_step == 1 else self.buffer_size // self.num_envs * self.num_envs
+
     def check(self) -> None:
-        for name in ("num_envs", "batch_size", "updates_per_step", "eval_episodes",
+        for name in ("num_envs", "batch_size", "n_step", "updates_per_step", "eval_episodes",
                      "chunk_train_steps"):
             require(getattr(self, name) >= 1, name, ">= 1", getattr(self, name))
         for name in ("learning_rate", "actor_lr_scale", "grad_clip_norm", "init_alpha", "reward_scale"):
@@ -177,14 +186,14 @@ def init_state(setup: SACSetup, key: jax.Array) -> TrainState:
     obs_size, action_size = setup.networks.obs_size, setup.networks.action_size
     zero = jnp.zeros(())
     example = Transition(obs=jnp.zeros(obs_size), action=jnp.zeros(action_size), reward=zero,
-                         next_obs=jnp.zeros(obs_size), terminated=zero)
+                         next_obs=jnp.zeros(obs_size), terminated=zero, ended=zero)
     log_alpha = jnp.asarray(math.log(setup.config.init_alpha), jnp.float32)
     return TrainState(
         actor_params=actor_params, critic_params=critic_params, target_critic_params=critic_params,
         actor_opt_state=setup.actor_optimizer.init(actor_params),
         critic_opt_state=setup.critic_optimizer.init(critic_params),
         alpha_opt_state=setup.alpha_optimizer.init(log_alpha), log_alpha=log_alpha,
-        buffer=replay.init_buffer(setup.config.buffer_size, example),
+        buffer=replay.init_buffer(setup.config.replay_capacity, example),
         obs_stats=init_stats(obs_size), env_state=env_state,
         episode_return=jnp.zeros(setup.config.num_envs), key=key,
         env_steps=jnp.zeros((), jnp.int32), update_steps=jnp.zeros((), jnp.int32))
@@ -200,11 +209,11 @@ def make_transition(obs: jax.Array, action: jax.Array, next_state: State) -> Tra
 
     ``next_obs`` is ``info['final_obs']``, the true next observation also where the episode
     ended and AutoReset already started a new one; only ends that are not time-limit
-    truncations count as ``terminated``.
+    truncations count as ``terminated``, every end as ``ended``.
     """
     terminated = next_state.done * (1.0 - next_state.info["truncated"])
     return Transition(obs=obs, action=action, reward=next_state.reward,
-                      next_obs=next_state.info["final_obs"], terminated=terminated)
+                      next_obs=next_state.info["final_obs"], terminated=terminated, ended=next_state.done)
 
 
 def _guided_rows(config: SACConfig) -> jax.Array:
@@ -260,18 +269,20 @@ def _apply_gradients(optimizer: optax.GradientTransformation, grads: Params,
 def update(setup: SACSetup, ts: TrainState) -> tuple[TrainState, Metrics]:
     """One gradient step of the critics, then the actor, then the temperature, then Polyak.
 
-    Samples a batch [B] from the buffer, normalised with the current observation stats.
+    Samples a batch [B] of ``n_step`` transitions from the buffer, normalised with the
+    current observation stats.
     """
     config, networks = setup.config, setup.networks
     key, sample_key, critic_key, actor_key = jax.random.split(ts.key, 4)
-    batch = replay.sample(ts.buffer, sample_key, config.batch_size)
+    batch, steps = sample_n_step(ts.buffer, sample_key, config.batch_size, config.n_step, config.num_envs,
+                                 config.gamma)
     batch = batch.replace(obs=_observe(config, ts.obs_stats, batch.obs),
                           next_obs=_observe(config, ts.obs_stats, batch.next_obs))
     alpha = jnp.exp(ts.log_alpha)
 
     (_, critic_metrics), grads = jax.value_and_grad(critic_loss, has_aux=True)(
         ts.critic_params, ts.target_critic_params, ts.actor_params, networks, batch, critic_key,
-        alpha, config.gamma, config.reward_scale)
+        alpha, config.gamma ** steps, config.reward_scale)
     critic_params, critic_opt_state = _apply_gradients(
         setup.critic_optimizer, grads, ts.critic_opt_state, ts.critic_params)
 
