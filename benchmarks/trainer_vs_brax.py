@@ -9,9 +9,9 @@ number of envs, the same learner settings (the platform's preset from
 argument names, ``brax_settings``), the same evaluation interval (``--eval-every-env-steps``)
 and the same number of deterministic evaluation episodes:
 
-- ours: the learner's ``make_chunked`` with a chunk of one evaluation interval, its
-  programs compiled ahead of time side by side as ``mjx-harvest train`` compiles them;
-  after each chunk ``Chunked.evaluate`` plays the deterministic policy.
+- ours: the learner with a chunk of one evaluation interval, its programs compiled ahead of
+  time side by side by ``mjx-harvest train``'s ``trainer.compile_run`` (one seed); after
+  each chunk the compiled evaluation plays the deterministic policy.
 - brax: ``brax.training.agents.<algo>.train.train`` on ``brax_adapter.BraxAdapter(env)``,
   ``num_evals`` set so that one epoch is one evaluation interval, ``deterministic_eval``
   on; its ``progress_fn`` records each evaluation.
@@ -65,7 +65,8 @@ from mjx_harvest.algorithms import get_algorithm  # noqa: E402
 from mjx_harvest.env import Env  # noqa: E402
 from mjx_harvest.overrides import parse_overrides  # noqa: E402
 from mjx_harvest.provenance import provenance, write_json  # noqa: E402
-from mjx_harvest.trainer import compile_programs  # noqa: E402
+from mjx_harvest.run_dir import RunSpec  # noqa: E402
+from mjx_harvest.trainer import compile_run, eval_keys, seed_keys  # noqa: E402
 
 ALGOS = ("sac", "ppo")
 TRAINERS = ("ours", "brax")
@@ -80,7 +81,7 @@ class Target:
     threshold: float
 
     def of_ours(self, totals: dict[str, np.ndarray]) -> float:
-        """The value from ``make_evaluate``'s per-episode totals [episodes]."""
+        """The value from ``make_evaluate``'s per-episode totals ([seeds, episodes] or [episodes])."""
         return float(np.mean(totals[self.metric]))
 
     def of_brax(self, metrics: dict[str, Any]) -> float:
@@ -197,33 +198,21 @@ BRIDGES = {
 }
 
 
-def compile_ours(chunked, seed: int) -> tuple[Any, Any, Any, jax.Array, jax.Array]:
-    """(init, chunk, evaluate, init key, evaluation key): ``chunked``'s programs traced one
-    after the other and compiled side by side before the first runs, as ``mjx-harvest train``
-    compiles them (``trainer.compile_programs``)."""
-    init_key, eval_key = jax.random.split(jax.random.PRNGKey(seed))
-    init = jax.jit(chunked.init).trace(init_key)
-    like = init.out_info
-    traced = {"init": init, "chunk": jax.jit(chunked.chunk, donate_argnums=0).trace(like),
-              "evaluate": jax.jit(chunked.evaluate).trace(like, eval_key)}
-    compiled = compile_programs({name: program.lower() for name, program in traced.items()})
-    return compiled["init"], compiled["chunk"], compiled["evaluate"], init_key, eval_key
-
-
-def run_ours(env: Env, algo: str, run: Run, config, seed: int) -> Run:
-    """Our trainer: chunks of train steps, each followed by an evaluation of the
-    deterministic policy (``Chunked.evaluate``), until ``run`` stops."""
+def run_ours(spec: RunSpec, run: Run) -> Run:
+    """Our trainer as ``mjx-harvest train`` runs it (``trainer.compile_run``: the programs
+    compiled ahead of time, side by side): chunks of train steps, each followed by an
+    evaluation of the deterministic policy, until ``run`` stops."""
     start = time.perf_counter()
-    chunked = get_algorithm(algo).make_chunked(config, env)
-    init, chunk, evaluate, init_key, eval_key = compile_ours(chunked, seed)
-    state = init(init_key)
+    compiled = compile_run(spec)
+    state = compiled.init(seed_keys(spec))
     train_s = 0.0
-    for _ in range(chunked.num_train_steps // chunked.chunk_train_steps):
+    for chunk in range(len(compiled.lengths)):
+        last = chunk == len(compiled.lengths) - 1
         chunk_start = time.perf_counter()
-        state, row = chunk(state)
-        env_steps = int(row["env_steps"])  # waits for the chunk
+        state, row = (compiled.rest_chunk if last and compiled.rest_chunk else compiled.chunk)(state)
+        env_steps = int(row["env_steps"][0])  # waits for the chunk
         train_s += time.perf_counter() - chunk_start
-        value = run.target.of_ours(jax.device_get(evaluate(state, eval_key)))
+        value = run.target.of_ours(jax.device_get(compiled.evaluate(state, eval_keys(spec))))
         if run.record(time.perf_counter() - start, env_steps, train_s, value):
             break
     return run
@@ -293,14 +282,14 @@ def learner_config(task: str, algo: str, overrides: dict, eval_every_env_steps: 
     return config.validated(chunk_train_steps=min(max(1, eval_every_env_steps // per_step), config.num_train_steps))
 
 
-def measure(env: Env, algo: str, trainer: str, overrides: dict, config, target: Target, budget_s: float,
-            seed: int) -> Run:
-    """One run of ``trainer`` with ``config``."""
+def measure(env: Env, spec: RunSpec, trainer: str, overrides: dict, target: Target, budget_s: float) -> Run:
+    """One run of ``trainer`` with ``spec``'s learner config on ``env`` (``spec``'s task)."""
+    algo, config = spec.algo, spec.algo_config
     bridge = BRIDGES[algo]
     run = Run(trainer=trainer, algo=algo, overrides=overrides, config=dataclasses.asdict(config), target=target,
               budget_s=budget_s, warmup_env_steps=bridge.warmup_env_steps(config),
               brax_settings=bridge.brax_settings(config) if trainer == "brax" else None)
-    return (run_ours if trainer == "ours" else run_brax)(env, algo, run, config, seed)
+    return run_ours(spec, run) if trainer == "ours" else run_brax(env, algo, run, config, spec.seed)
 
 
 def best_run(runs: list[Run]) -> Run:
@@ -417,8 +406,9 @@ def main(task: str = "harvest", algos: tuple[Literal["sac", "ppo"], ...] = ALGOS
     for algo, settings in sweep_overrides(sweep, algos).items():
         for overrides in settings:
             config = learner_config(task, algo, {**overrides, **fixed}, eval_every_env_steps)
+            spec = RunSpec(task=task, task_config=env.config, algo=algo, algo_config=config, seeds=1, seed=seed)
             for trainer in trainers:
-                runs.append(measure(env, algo, trainer, overrides, config, target, budget_s, seed))
+                runs.append(measure(env, spec, trainer, overrides, target, budget_s))
                 console.print(f"{algo} {trainer} {overrides or 'preset'}: stopped at {runs[-1].stopped}, best "
                               f"{runs[-1].best_value:.3f}, time to target {runs[-1].time_to_target_s}, "
                               f"env steps/s {runs[-1].env_steps_per_s}")
