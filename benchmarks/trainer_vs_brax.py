@@ -152,8 +152,8 @@ class Run:
 
 def brax_sac_settings(config) -> dict:
     """brax SAC's ``train`` arguments for our ``SACConfig`` (not mapped: gradient clipping,
-    the initial temperature, which brax fixes at 1, and ``n_step``: brax's targets are
-    one-step)."""
+    the initial temperature, which brax fixes at 1, ``n_step``: brax's targets are
+    one-step, and ``noise_correlation``: brax explores with white noise)."""
     return dict(num_envs=config.num_envs, num_timesteps=config.total_env_steps, learning_rate=config.learning_rate,
                 discounting=config.gamma, tau=config.tau, batch_size=config.batch_size,
                 grad_updates_per_step=config.updates_per_step, min_replay_size=config.learning_starts,

@@ -16,7 +16,7 @@ from mjx_harvest.agents.sac.networks import (
     SACNetworks, TanhGaussianActor, make_inference_fn, make_sac_networks, sample_tanh_gaussian,
     tanh_gaussian_log_prob)
 from mjx_harvest.agents.sac.train import (
-    SACConfig, collect, evaluate_policy, init, make_chunked, make_setup, make_train, update)
+    SACConfig, collect, evaluate_policy, exploration_noise, init, make_chunked, make_setup, make_train, update)
 from mjx_harvest.env import Env, State
 
 # ---------------------------------------------------------------------------------------
@@ -30,7 +30,7 @@ def stub_networks() -> SACNetworks:
         sample=lambda p, obs, key: (p["action"], p["log_prob"]),
         mode=lambda p, obs: p["action"],
         q=lambda p, obs, action: p["q"],
-        obs_size=1, action_size=1)
+        obs_size=1, action_size=1, sample_with=None)
 
 
 # Three transitions: a normal step, a termination, and a time-limit truncation (which is
@@ -275,6 +275,40 @@ def test_warmup_actions_are_uniform_or_the_initial_policys(uniform_warmup):
         assert 0.45 < action.std() < 0.7 and np.abs(action).max() <= 1.0
     else:
         np.testing.assert_allclose(action, policy_action, atol=1e-6)
+
+
+def test_correlated_exploration_noise_is_standard_normal_with_lag_k_correlation_rho_to_the_k():
+    """An AR(1) chain from N(0, 1) stays N(0, 1) and correlates rho^k with itself k steps on:
+    sample moments over 4096 x 2 chains of 40 steps (standard errors about 0.01)."""
+    rho = 0.9
+    noise = [jax.random.normal(jax.random.PRNGKey(0), (4096, 2))]
+    for key in jax.random.split(jax.random.PRNGKey(1), 40):
+        noise.append(exploration_noise(rho, noise[-1], key))
+    noise = np.asarray(noise)
+    assert abs(noise.mean()) < 0.02 and abs(noise.std() - 1.0) < 0.02
+    for lag in (1, 5, 20):
+        corr = np.mean(noise[lag:] * noise[:-lag])
+        assert corr == pytest.approx(rho**lag, abs=0.02)
+    white = exploration_noise(0.0, noise[-1], jax.random.PRNGKey(2))
+    np.testing.assert_array_equal(white, jax.random.normal(jax.random.PRNGKey(2), (4096, 2)))
+
+
+def test_collect_acts_with_the_noise_it_keeps_per_env():
+    """With noise_correlation the stored actions are the actor's samples at the kept noise,
+    and the kept noise follows its AR(1) chain from one step to the next."""
+    env = mjx_harvest.make("point_reach")
+    config = SACConfig().validated(num_envs=8, buffer_size=16, total_env_steps=80, hidden=(8, 8),
+                                   learning_starts=0, normalize_obs=False, noise_correlation=0.8)
+    setup = make_setup(config, env)
+    ts = init(config, env, jax.random.PRNGKey(0))
+    step = jax.jit(lambda s: collect(setup, s))
+    first, _ = step(ts)
+    second, _ = step(first)
+    for before, after, rows in ((ts, first, slice(0, 8)), (first, second, slice(8, 16))):
+        want, _ = setup.networks.sample_with(after.actor_params, before.env_state.obs, after.noise)
+        np.testing.assert_allclose(after.buffer.data.action[rows], want, atol=1e-6)
+    _, act_key, _ = jax.random.split(first.key, 3)
+    np.testing.assert_allclose(second.noise, exploration_noise(0.8, first.noise, act_key), atol=1e-6)
 
 
 def test_guided_envs_follow_the_scripted_controller_and_stay_out_of_the_returns():

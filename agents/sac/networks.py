@@ -5,6 +5,8 @@ losses see only functions of params and arrays and tests can swap in stubs:
 
 - ``init(key) -> (actor_params, critic_params)``
 - ``sample(actor_params, obs [..., obs], key) -> (action [..., act] in (-1, 1), log_prob [...])``
+- ``sample_with(actor_params, obs [..., obs], eps [..., act]) -> (action, log_prob)``: the same
+  sample from given standard normal noise ``eps`` (``sample`` draws it from ``key``)
 - ``mode(actor_params, obs [..., obs]) -> action [..., act]`` (the deterministic action)
 - ``q(critic_params, obs [..., obs], action [..., act]) -> [..., 2]`` (the two critics)
 
@@ -73,6 +75,7 @@ class SACNetworks:
     q: Callable[[Params, jax.Array, jax.Array], jax.Array]
     obs_size: int
     action_size: int
+    sample_with: Callable[[Params, jax.Array, jax.Array], tuple[jax.Array, jax.Array]]
 
 
 def tanh_gaussian_log_prob(u: jax.Array, mean: jax.Array, log_std: jax.Array) -> jax.Array:
@@ -87,12 +90,19 @@ def tanh_gaussian_log_prob(u: jax.Array, mean: jax.Array, log_std: jax.Array) ->
     return gaussian - log_det
 
 
+def squash_gaussian(mean: jax.Array, log_std: jax.Array, eps: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """The reparameterised sample ``tanh(mean + std * eps)`` [..., act] of standard normal
+    noise ``eps`` [..., act], and its log-prob [...]."""
+    u = mean + jnp.exp(log_std) * eps
+    return jnp.tanh(u), tanh_gaussian_log_prob(u, mean, log_std)
+
+
 def sample_tanh_gaussian(
     mean: jax.Array, log_std: jax.Array, key: jax.Array
 ) -> tuple[jax.Array, jax.Array]:
-    """A reparameterised sample ``tanh(mean + std * eps)`` [..., act] and its log-prob [...]."""
-    u = mean + jnp.exp(log_std) * jax.random.normal(key, mean.shape, mean.dtype)
-    return jnp.tanh(u), tanh_gaussian_log_prob(u, mean, log_std)
+    """A reparameterised sample ``tanh(mean + std * eps)`` [..., act], eps ~ N(0, 1) drawn
+    from ``key``, and its log-prob [...]."""
+    return squash_gaussian(mean, log_std, jax.random.normal(key, mean.shape, mean.dtype))
 
 
 def make_sac_networks(
@@ -112,11 +122,14 @@ def make_sac_networks(
     def sample(params: Params, obs: jax.Array, key: jax.Array) -> tuple[jax.Array, jax.Array]:
         return sample_tanh_gaussian(*actor.apply(params, obs), key)
 
+    def sample_with(params: Params, obs: jax.Array, eps: jax.Array) -> tuple[jax.Array, jax.Array]:
+        return squash_gaussian(*actor.apply(params, obs), eps)
+
     def mode(params: Params, obs: jax.Array) -> jax.Array:
         return jnp.tanh(actor.apply(params, obs)[0])
 
     return SACNetworks(init=init, sample=sample, mode=mode, q=critic.apply,
-                       obs_size=obs_size, action_size=action_size)
+                       obs_size=obs_size, action_size=action_size, sample_with=sample_with)
 
 
 def make_inference_fn(

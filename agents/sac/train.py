@@ -5,6 +5,11 @@ replay buffer) and then makes ``updates_per_step`` gradient updates (critic, act
 temperature, Polyak; the critics' targets ``n_step`` steps long, ``n_step.py``), once at
 least ``learning_starts`` env steps are in the buffer; before that, actions are uniform in
 [-1, 1] (``uniform_warmup``; else the initial policy's own samples, as brax's prefill does).
+The policy's exploration noise (the standard normal ``eps`` of ``tanh(mean + std eps)``) is
+drawn afresh every step, or, with ``noise_correlation`` rho > 0, follows each env's own AR(1)
+process ``eps_t = rho eps_(t-1) + sqrt(1 - rho^2) n_t`` (still N(0, 1) at every step, so the
+actor and its log-probs are unchanged; only the behaviour explores in runs of about
+1 / (1 - rho) steps, the temporally correlated exploration of Eberhard et al. 2023).
 The first ``guide_envs`` envs follow the task's scripted controller (``Env.guide_action``,
 with noise) all run, a stream of demonstrations into the buffer that ``bc_weight`` can pull
 the actor toward. A *chunk* is ``chunk_train_steps`` train steps in a ``lax.scan``. Both
@@ -68,6 +73,7 @@ class SACConfig(TaskConfig):
     uniform_warmup: bool = True  # before learning_starts: uniform actions in [-1, 1]; False: the policy samples
     guide_envs: int = 0  # of the num_envs, these follow the task's scripted controller all run (guide_action)
     guide_noise: float = 0.1  # standard deviation of the Gaussian noise on the guided envs' actions
+    noise_correlation: float = 0.0  # AR(1) coefficient of each env's exploration noise from step to step; 0: white
     hidden: tuple[int, ...] = (256, 256)  # actor and critic hidden layer sizes
     init_log_std: float = INIT_LOG_STD  # the untrained actor's log std (-1.5: 0.22 in pre-tanh units)
     normalize_obs: bool = True  # running mean / std of observations
@@ -102,6 +108,7 @@ class SACConfig(TaskConfig):
         require(0 <= self.guide_envs < self.num_envs, "guide_envs", f"in [0, num_envs) = [0, {self.num_envs})",
                 self.guide_envs)
         require(self.guide_noise >= 0, "guide_noise", ">= 0", self.guide_noise)
+        require(0 <= self.noise_correlation < 1, "noise_correlation", "in [0, 1)", self.noise_correlation)
         require(self.bc_weight >= 0, "bc_weight", ">= 0", self.bc_weight)
         require(self.target_entropy_per_dim < math.log(2.0), "target_entropy_per_dim",
                 "below log 2 (0.693), a uniform action's entropy", self.target_entropy_per_dim)
@@ -116,7 +123,8 @@ class TrainState:
     """Everything that changes during training (a pytree; N = num_envs).
 
     env_state: [N] batched env state; episode_return [N]: return so far of each running
-    episode; env_steps []: transitions collected; update_steps []: gradient updates made.
+    episode; noise [N, act]: the exploration noise of the last step (at first N(0, 1)); env_steps []:
+    transitions collected; update_steps []: gradient updates made.
     """
 
     actor_params: Params
@@ -130,6 +138,7 @@ class TrainState:
     obs_stats: RunningStats
     env_state: State
     episode_return: jax.Array
+    noise: jax.Array
     key: jax.Array
     env_steps: jax.Array
     update_steps: jax.Array
@@ -195,7 +204,8 @@ def init_state(setup: SACSetup, key: jax.Array) -> TrainState:
         alpha_opt_state=setup.alpha_optimizer.init(log_alpha), log_alpha=log_alpha,
         buffer=replay.init_buffer(setup.config.replay_capacity, example),
         obs_stats=init_stats(obs_size), env_state=env_state,
-        episode_return=jnp.zeros(setup.config.num_envs), key=key,
+        episode_return=jnp.zeros(setup.config.num_envs),
+        noise=jax.random.normal(jax.random.fold_in(env_key, 1), (setup.config.num_envs, action_size)), key=key,
         env_steps=jnp.zeros((), jnp.int32), update_steps=jnp.zeros((), jnp.int32))
 
 
@@ -230,6 +240,12 @@ def _guided(setup: SACSetup, ts: TrainState, action: jax.Array, key: jax.Array) 
     return jnp.where(_guided_rows(config)[:, None], guide, action)
 
 
+def exploration_noise(rho: float, last: jax.Array, key: jax.Array) -> jax.Array:
+    """This step's standard normal noise [N, act]: ``rho last + sqrt(1 - rho^2) n``, with
+    ``n ~ N(0, 1)`` drawn from ``key`` (rho = 0: ``n`` itself)."""
+    return rho * last + math.sqrt(1.0 - rho**2) * jax.random.normal(key, last.shape, last.dtype)
+
+
 def collect(setup: SACSetup, ts: TrainState) -> tuple[TrainState, Metrics]:
     """Steps all N envs once and adds the N transitions to the buffer.
 
@@ -239,8 +255,8 @@ def collect(setup: SACSetup, ts: TrainState) -> tuple[TrainState, Metrics]:
     config = setup.config
     key, act_key, random_key = jax.random.split(ts.key, 3)
     obs = ts.env_state.obs
-    policy_action, _ = setup.networks.sample(ts.actor_params, _observe(config, ts.obs_stats, obs),
-                                             act_key)
+    noise = exploration_noise(config.noise_correlation, ts.noise, act_key)
+    policy_action, _ = setup.networks.sample_with(ts.actor_params, _observe(config, ts.obs_stats, obs), noise)
     action = policy_action
     if config.uniform_warmup:
         random_action = jax.random.uniform(random_key, policy_action.shape, minval=-1.0, maxval=1.0)
@@ -254,7 +270,7 @@ def collect(setup: SACSetup, ts: TrainState) -> tuple[TrainState, Metrics]:
     obs_stats = update_stats(ts.obs_stats, obs) if config.normalize_obs else ts.obs_stats
     ts = ts.replace(
         buffer=replay.add(ts.buffer, make_transition(obs, action, env_state)),
-        obs_stats=obs_stats, env_state=env_state, key=key,
+        obs_stats=obs_stats, env_state=env_state, noise=noise, key=key,
         episode_return=episode_return * (1.0 - env_state.done),
         env_steps=ts.env_steps + config.num_envs)
     return ts, metrics
