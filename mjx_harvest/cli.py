@@ -4,6 +4,7 @@
     mjx-harvest train --resume runs/harvest_sac
     mjx-harvest export runs/harvest_sac
     mjx-harvest eval harvest --policy osc gravity osc_rl=runs/harvest_sac --episodes 1000
+    mjx-harvest trace ball_balance --policy pd_clear sac=runs/ball_balance_sac --seconds 4
 """
 
 import dataclasses
@@ -20,6 +21,7 @@ from mjx_harvest import registry, train_presets
 from mjx_harvest.checkpoints import CheckpointError
 from mjx_harvest.compile_cache import enable_compile_cache
 from mjx_harvest.envs import ball_balance_table, harvest_table
+from mjx_harvest.episode_trace import episode_ends, make_trace, plot_trace
 from mjx_harvest.evaluate import make_segments
 from mjx_harvest.overrides import parse_overrides
 from mjx_harvest.policies import EvalPolicy, resolve
@@ -67,6 +69,52 @@ def evaluate(
     out = out or Path("runs") / "eval" / f"{task}_table.json"
     training = {p.name: _training_row(p.training) for p in chosen if p.training}
     table.update(out, rows, episodes, training)
+    console.print(f"wrote {out}")
+
+
+def trace(
+    task: Annotated[str, tyro.conf.Positional],
+    policy: tuple[str, ...] = ("osc",),
+    episodes: int = 4,
+    seconds: float | None = None,
+    seed: int = 0,
+    quantities: tuple[str, ...] = (),
+    override: tuple[str, ...] = (),
+    out: Path | None = None,
+) -> None:
+    """Plots a few episodes of each policy step by step: the reward and every metric the env
+    reports, against time, one panel each (a PNG), and prints when each episode ended.
+
+    Args:
+      task: registered task name (e.g. ball_balance).
+      policy: as for eval: baseline names, run directories or exported policy files, each optionally as NAME=WHAT.
+      episodes: episodes per policy, the same layouts for every policy.
+      seconds: how much of each episode to trace (default: all of it).
+      seed: PRNG seed of the episodes' layouts.
+      quantities: the panels, in this order (default: reward and every metric).
+      override: task config overrides as key=value.
+      out: the PNG to write (default runs/eval/TASK_trace.png).
+    """
+    if episodes < 1 or (seconds is not None and seconds <= 0):
+        raise SystemExit(f"--episodes must be >= 1 and --seconds > 0, got {episodes} and {seconds}")
+    if task not in TASK_TABLES:
+        raise SystemExit(f"task {task!r} has no policies to trace; tasks with them: {', '.join(TASK_TABLES)}")
+    overrides = parse_overrides(override)
+    env = registry.make(task, **overrides)
+    chosen = [resolve(task, text, env) for text in policy]
+    enable_compile_cache()
+    traces, dt_s = {}, env.config.control_dt_s
+    for choice in chosen:
+        env = registry.make(task, **{**choice.task_config, **overrides})
+        dt_s = env.config.control_dt_s
+        steps = env.episode_length if seconds is None else max(1, min(env.episode_length, round(seconds / dt_s)))
+        params = env.default_params().replace(**choice.param_overrides)
+        with console.status(f"tracing {choice.name}: {episodes} episodes of {steps} steps"):
+            traces[choice.name] = jax.device_get(jax.jit(make_trace(env, choice.policy, episodes, steps))(
+                jax.random.PRNGKey(seed), params))
+        ends = ", ".join(f"{n * dt_s:.2f}" for n in episode_ends(traces[choice.name]))
+        console.print(f"{choice.name}: episodes ran {ends} s (of {steps * dt_s:.2f} s traced)")
+    out = plot_trace(traces, dt_s, out or Path("runs") / "eval" / f"{task}_trace.png", quantities)
     console.print(f"wrote {out}")
 
 
@@ -225,7 +273,8 @@ def plot(run_dir: Annotated[Path, tyro.conf.Positional], metrics: tuple[str, ...
 def main() -> None:
     """Entry point of the ``mjx-harvest`` console script."""
     try:
-        tyro.extras.subcommand_cli_from_dict({"train": train, "export": export, "eval": evaluate, "plot": plot},
+        tyro.extras.subcommand_cli_from_dict({"train": train, "export": export, "eval": evaluate, "trace": trace,
+                                              "plot": plot},
                                              prog="mjx-harvest")
     except (ValueError, TypeError, FileNotFoundError, FileExistsError, CheckpointError, TrainingDiverged) as error:
         raise SystemExit(f"error: {error}") from None
