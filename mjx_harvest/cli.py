@@ -103,17 +103,17 @@ def trace(
     env = registry.make(task, **overrides)
     chosen = [resolve(task, text, env) for text in policy]
     enable_compile_cache()
-    traces, dt_s = {}, env.config.control_dt_s
+    traces, dt_s = {}, {}
     for choice in chosen:
         env = registry.make(task, **{**choice.task_config, **overrides})
-        dt_s = env.config.control_dt_s
-        steps = env.episode_length if seconds is None else max(1, min(env.episode_length, round(seconds / dt_s)))
+        dt = dt_s[choice.name] = env.config.control_dt_s
+        steps = env.episode_length if seconds is None else max(1, min(env.episode_length, round(seconds / dt)))
         params = env.default_params().replace(**choice.param_overrides)
         with console.status(f"tracing {choice.name}: {episodes} episodes of {steps} steps"):
             traces[choice.name] = jax.device_get(jax.jit(make_trace(env, choice.policy, episodes, steps))(
                 jax.random.PRNGKey(seed), params))
-        ends = ", ".join(f"{n * dt_s:.2f}" for n in episode_ends(traces[choice.name]))
-        console.print(f"{choice.name}: episodes ran {ends} s (of {steps * dt_s:.2f} s traced)")
+        ends = ", ".join(f"{n * dt:.2f}" for n in episode_ends(traces[choice.name]))
+        console.print(f"{choice.name}: episodes ran {ends} s (of {steps * dt:.2f} s traced)")
     out = plot_trace(traces, dt_s, out or Path("runs") / "eval" / f"{task}_trace.png", quantities)
     console.print(f"wrote {out}")
 

@@ -53,11 +53,11 @@ def episode_ends(trace: dict[str, np.ndarray]) -> np.ndarray:
     return np.sum(~np.isnan(np.asarray(trace["reward"])), axis=0)
 
 
-def plot_trace(traces: dict[str, dict[str, np.ndarray]], dt_s: float, path: Path,
+def plot_trace(traces: dict[str, dict[str, np.ndarray]], dt_s: dict[str, float], path: Path,
                quantities: tuple[str, ...] = ()) -> Path:
     """Writes ``path`` (PNG): one panel per quantity (default: every one the first trace
-    has), each traced episode of each policy a line against time [s] (``dt_s`` per agent
-    step), one colour per policy. Raises ValueError on a quantity the traces lack."""
+    has), each traced episode of each policy a line against time [s] (``dt_s[policy]`` per
+    agent step), one colour per policy. Raises ValueError on a quantity the traces lack."""
     recorded = sorted(next(iter(traces.values())), key=lambda name: (name != "reward", name))
     unknown = [q for q in quantities if q not in recorded]
     if unknown:
@@ -67,7 +67,7 @@ def plot_trace(traces: dict[str, dict[str, np.ndarray]], dt_s: float, path: Path
     for colour, (policy, trace) in zip(plt.rcParams["axes.prop_cycle"].by_key()["color"] * 4, traces.items()):
         for ax, name in zip(axes[:, 0], names):
             values = np.asarray(trace[name])
-            time_s = dt_s * np.arange(1, values.shape[0] + 1)
+            time_s = dt_s[policy] * np.arange(1, values.shape[0] + 1)
             lines = ax.plot(time_s, values, color=colour, linewidth=0.9, alpha=0.8)
             lines[0].set_label(policy)
             ax.set_ylabel(name, fontsize=8)

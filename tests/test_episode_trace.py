@@ -40,10 +40,10 @@ def test_trace_matches_a_loop_over_step_and_is_nan_after_each_episode():
 def test_plot_writes_a_png_and_names_the_quantities_on_a_bad_one(tmp_path):
     env = TriggerEnv(TriggerConfig(episode_steps=6))
     trace = jax.device_get(jax.jit(make_trace(env, fire_on_schedule, 4, 8))(jax.random.PRNGKey(0)))
-    out = plot_trace({"a": trace, "b": trace}, 0.01, tmp_path / "trace.png")
+    out = plot_trace({"a": trace, "b": trace}, {"a": 0.01, "b": 0.02}, tmp_path / "trace.png")
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     with pytest.raises(ValueError, match="choose from reward, hit"):
-        plot_trace({"a": trace}, 0.01, tmp_path / "bad.png", ("tilt",))
+        plot_trace({"a": trace}, {"a": 0.01}, tmp_path / "bad.png", ("tilt",))
 
 
 def test_trace_command_plots_a_baseline(tmp_path, capsys):
