@@ -2,10 +2,12 @@
 
 ``make_trace`` plays a few episodes side by side and keeps every agent step's reward and
 env metrics (where ``make_evaluate`` keeps only their per-episode sums), ``plot_trace``
-draws them against time, one panel per quantity (the reward first) and one colour per policy, so that a
-person can see *when* and *how* a policy's episodes go wrong (``mjx-harvest trace``).
+draws them against time, one panel per quantity (the reward first) and one colour per
+policy, so that a person can see *when* and *how* a policy's episodes go wrong
+(``mjx-harvest trace``).
 """
 
+import itertools
 from pathlib import Path
 from typing import Any, Callable
 
@@ -64,7 +66,8 @@ def plot_trace(traces: dict[str, dict[str, np.ndarray]], dt_s: dict[str, float],
         raise ValueError(f"no quantity {', '.join(unknown)} in the trace; choose from {', '.join(recorded)}")
     names = quantities or tuple(recorded)
     fig, axes = plt.subplots(len(names), 1, figsize=(8, 1.9 * len(names) + 0.6), sharex=True, squeeze=False)
-    for colour, (policy, trace) in zip(plt.rcParams["axes.prop_cycle"].by_key()["color"] * 4, traces.items()):
+    colours = itertools.cycle(plt.rcParams["axes.prop_cycle"].by_key()["color"])
+    for colour, (policy, trace) in zip(colours, traces.items()):
         for ax, name in zip(axes[:, 0], names):
             values = np.asarray(trace[name])
             time_s = dt_s[policy] * np.arange(1, values.shape[0] + 1)

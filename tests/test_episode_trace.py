@@ -9,7 +9,7 @@ import pytest
 from mjx_harvest import cli
 from mjx_harvest.episode_trace import episode_ends, make_trace, plot_trace
 from mjx_harvest.wrappers import Batched
-from trigger_env import TriggerConfig, TriggerEnv  # noqa: E402
+from trigger_env import TriggerConfig, TriggerEnv
 
 TRIGGER_AT = jnp.array([1.0, 2.0, 3.0, 99.0])  # the step at which each of 4 episodes fires; the last never
 
