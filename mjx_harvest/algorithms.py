@@ -2,7 +2,9 @@
 
 Each is a config class (a ``TaskConfig``: checked overrides), ``make_chunked(config, env)``
 (the run in chunks, ``agents.chunks.Chunked``) and ``deterministic_policy(config, env,
-state)`` (``obs [..., obs] -> action [..., act]``, observation normalisation folded in).
+state)`` (``obs [..., obs] -> action [..., act]``, observation normalisation folded in), and
+``learned_fields``, the train state's fields a warm start copies from another run (networks,
+temperature, observation statistics; not optimisers, buffers or env states).
 """
 
 from typing import Any, Callable, NamedTuple
@@ -18,11 +20,13 @@ class Algorithm(NamedTuple):
     config_class: type
     make_chunked: Callable[[Any, Env], Chunked]
     deterministic_policy: Callable[[Any, Env, Any], Callable]
+    learned_fields: tuple[str, ...]
 
 
 ALGORITHMS = {
-    "sac": Algorithm(sac.SACConfig, sac.make_chunked, sac.deterministic_policy),
-    "ppo": Algorithm(ppo.PPOConfig, ppo.make_chunked, ppo.deterministic_policy),
+    "sac": Algorithm(sac.SACConfig, sac.make_chunked, sac.deterministic_policy,
+                     ("actor_params", "critic_params", "target_critic_params", "log_alpha", "obs_stats")),
+    "ppo": Algorithm(ppo.PPOConfig, ppo.make_chunked, ppo.deterministic_policy, ("params", "obs_stats")),
 }
 
 

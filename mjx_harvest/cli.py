@@ -161,6 +161,7 @@ def train(
     preset: Literal["auto", "cpu", "gpu"] = "auto",
     out: Path | None = None,
     resume: Path | None = None,
+    init_from: Path | None = None,
     checkpoint_every: int = 1,
     eval_every: int = 5,
 ) -> None:
@@ -179,6 +180,9 @@ def train(
       preset: the learner defaults: auto picks gpu when jax runs on a GPU, else cpu.
       out: the run directory (default runs/TASK_ALGO).
       resume: continue the run in this directory from its last checkpoint.
+      init_from: start a new run from this run's learned networks, temperature and
+        observation statistics (its latest checkpoint, best seed), e.g. for a curriculum
+        with other --override values; optimisers, buffer and env steps start fresh.
       checkpoint_every: save a checkpoint every this many chunks (and after the last).
       eval_every: evaluate the deterministic policy every this many chunks (and after the
         last; 0: only at the end); logged as eval_<metric> (e.g. eval_success).
@@ -187,6 +191,8 @@ def train(
     if checkpoint_every < 1 or eval_every < 0:
         raise SystemExit(f"--checkpoint-every must be >= 1 and --eval-every >= 0, got {checkpoint_every} "
                          f"and {eval_every}")
+    if resume is not None and init_from is not None:
+        raise SystemExit("--resume continues a run and --init-from starts a new one: give one of them")
     if resume is not None:
         run_dir = RunDir(resume)
         spec = run_dir.read_spec()
@@ -195,7 +201,7 @@ def train(
     else:
         if task is None:
             raise SystemExit("name a task (e.g. `mjx-harvest train harvest`) or --resume RUN_DIR")
-        spec = _new_spec(task, algo, seeds, seed, num_envs, total_env_steps, config, override, preset)
+        spec = _new_spec(task, algo, seeds, seed, num_envs, total_env_steps, config, override, preset, init_from)
         run_dir = RunDir(out or Path("runs") / f"{task}_{algo}")
     console.print(f"{'resuming' if resume else 'training'} {spec.task} with {spec.algo}, {spec.seeds} seed(s), "
                   f"{spec.algo_config.num_envs} envs each, {spec.algo_config.total_env_steps:,} env steps: {run_dir.root}")
@@ -205,12 +211,13 @@ def train(
                   f"exported seed {summary['best_seed']} to {run_dir.policy}; curves in {run_dir.curves}")
 
 
-def _new_spec(task, algo, seeds, seed, num_envs, total_env_steps, config, override, preset) -> RunSpec:
+def _new_spec(task, algo, seeds, seed, num_envs, total_env_steps, config, override, preset, init_from) -> RunSpec:
     if seeds < 1:
         raise SystemExit(f"--seeds must be >= 1, got {seeds}")
     fields = {**train_presets.preset(task, algo, preset), **parse_overrides(config)}
     fields.update({k: v for k, v in (("num_envs", num_envs), ("total_env_steps", total_env_steps)) if v is not None})
-    return RunSpec.new(task, algo, fields, parse_overrides(override), seeds, seed)
+    return RunSpec.new(task, algo, fields, parse_overrides(override), seeds, seed,
+                       None if init_from is None else str(init_from))
 
 
 def _train_with_progress(run_dir: RunDir, spec: RunSpec, resume: bool, checkpoint_every: int, eval_every: int) -> dict:

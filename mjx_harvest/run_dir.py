@@ -22,7 +22,9 @@ from mjx_harvest.metrics_log import read_rows
 
 @dataclasses.dataclass(frozen=True)
 class RunSpec:
-    """What a run trains: a task with its config, a learner with its config, the seeds."""
+    """What a run trains: a task with its config, a learner with its config, the seeds, and
+    the run whose learned networks it starts from (``init_from``, a run directory; None:
+    fresh networks)."""
 
     task: str
     task_config: Any
@@ -30,20 +32,21 @@ class RunSpec:
     algo_config: Any
     seeds: int
     seed: int
+    init_from: str | None = None
 
     def to_json(self) -> dict:
         return {"task": self.task, "task_config": dataclasses.asdict(self.task_config),
                 "algo": self.algo, "algo_config": dataclasses.asdict(self.algo_config),
-                "seeds": self.seeds, "seed": self.seed}
+                "seeds": self.seeds, "seed": self.seed, "init_from": self.init_from}
 
     @classmethod
     def new(cls, task: str, algo: str, algo_fields: dict, task_fields: dict, seeds: int = 1,
-            seed: int = 0) -> "RunSpec":
+            seed: int = 0, init_from: str | None = None) -> "RunSpec":
         """The spec of ``algo`` on ``task`` with these config fields, every one checked
         (a bad name or value raises ValueError naming it)."""
         algo_config = get_algorithm(algo).config_class().validated(**algo_fields)
         return cls(task=task, task_config=registry.make_config(task, **task_fields), algo=algo,
-                   algo_config=algo_config, seeds=seeds, seed=seed)
+                   algo_config=algo_config, seeds=seeds, seed=seed, init_from=init_from)
 
     @classmethod
     def from_json(cls, data: dict) -> "RunSpec":
@@ -51,7 +54,7 @@ class RunSpec:
         algo_class = get_algorithm(data["algo"]).config_class
         return cls(task=data["task"], task_config=registry.make_config(data["task"], **data["task_config"]),
                    algo=data["algo"], algo_config=algo_class().validated(**data["algo_config"]),
-                   seeds=data["seeds"], seed=data["seed"])
+                   seeds=data["seeds"], seed=data["seed"], init_from=data.get("init_from"))
 
 
 class RunDir:

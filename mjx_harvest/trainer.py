@@ -23,7 +23,7 @@ from typing import Any, Callable
 import jax
 import numpy as np
 
-from mjx_harvest import checkpoints, registry
+from mjx_harvest import checkpoints, registry, warm_start
 from mjx_harvest.agents import chunks
 from mjx_harvest.algorithms import get_algorithm
 from mjx_harvest.env import Env
@@ -153,7 +153,17 @@ def _start(run_dir: RunDir, spec: RunSpec, compiled: Compiled, mgr, resume: bool
     if resume:
         done, state, progress = checkpoints.restore_latest(mgr, compiled.state_like)
         return done, state, progress["wall_clock_s"]
-    return 0, compiled.init(seed_keys(spec)), 0.0
+    state = compiled.init(seed_keys(spec))
+    return 0, warm_started(spec, state) if spec.init_from else state, 0.0
+
+
+def warm_started(spec: RunSpec, state: Any) -> Any:
+    """The fresh ``state`` [seeds, ...] with the learned fields of ``spec.init_from``'s best seed
+    (``warm_start``)."""
+    source, source_spec = warm_start.source_of(spec)
+    _, chunked = build_run(source_spec)
+    fields = get_algorithm(spec.algo).learned_fields
+    return warm_start.apply(state, warm_start.learned_state(source, state_like(source_spec, chunked), fields))
 
 
 def refuse_existing_run(run_dir: RunDir) -> None:
@@ -186,6 +196,8 @@ def train_run(run_dir: RunDir, spec: RunSpec | None = None, resume: bool = False
     spec = run_dir.read_spec() if resume else spec
     if not resume:
         refuse_existing_run(run_dir)
+        if spec.init_from:
+            warm_start.source_of(spec)
         run_dir.write_spec(spec)
     start = time.perf_counter()
     compiled = compile_run(spec)

@@ -1,0 +1,111 @@
+"""Warm starts (``train --init-from``): a new run starts from the source run's learned
+fields (best seed, every seed of the new run) and nothing else, and bad sources are clear
+errors before anything compiles."""
+
+import dataclasses
+import json
+
+import jax
+import numpy as np
+import pytest
+
+from mjx_harvest import cli, trainer, warm_start
+from mjx_harvest.algorithms import get_algorithm
+from mjx_harvest.checkpoints import CheckpointError
+from mjx_harvest.run_dir import RunDir, RunSpec
+from tests.test_train import PPO_SMALL, SAC_SMALL, latest_state, spec_of
+
+
+@pytest.fixture(scope="module")
+def ppo_source(tmp_path_factory):
+    """A finished two-seed PPO run on point_reach."""
+    run = RunDir(tmp_path_factory.mktemp("source"))
+    spec = spec_of("ppo", PPO_SMALL)
+    trainer.train_run(run, spec)
+    return run, spec
+
+
+def best_seed_fields(run: RunDir, spec: RunSpec) -> dict:
+    seed = json.loads(run.summary.read_text())["best_seed"]
+    state = latest_state(run, spec)[1]
+    return {name: jax.tree.map(lambda x: x[seed], getattr(state, name))
+            for name in get_algorithm(spec.algo).learned_fields}
+
+
+def fresh_state(spec: RunSpec):
+    _, chunked = trainer.build_run(spec)
+    return jax.jit(trainer.over_seeds(chunked.init, spec.seeds))(trainer.seed_keys(spec))
+
+
+def assert_tree_equal(a, b):
+    assert jax.tree.structure(a) == jax.tree.structure(b)
+    for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)):
+        np.testing.assert_array_equal(x, y)
+
+
+def test_warm_state_has_the_source_networks_in_every_seed_and_fresh_rest(ppo_source):
+    source, source_spec = ppo_source
+    spec = dataclasses.replace(spec_of("ppo", PPO_SMALL, seeds=3, arena_m=1.5), init_from=str(source.root))
+    fresh = fresh_state(spec)
+    warm = trainer.warm_started(spec, fresh)
+    expected = best_seed_fields(source, source_spec)
+    for name, fields in expected.items():
+        for seed in range(3):
+            assert_tree_equal(jax.tree.map(lambda x: x[seed], getattr(warm, name)), fields)
+    assert float(expected["obs_stats"].count) > 0  # the source's statistics, not fresh ones
+    for name in ("opt_state", "env_state", "episode_return", "key", "train_steps", "env_steps"):
+        assert_tree_equal(getattr(warm, name), getattr(fresh, name))
+
+
+def test_a_warm_run_trains_on_from_the_source(ppo_source, tmp_path):
+    """With a vanishing learning rate the warm run ends where the source's best seed ended
+    (a fresh run would not) and its config names the source, so --resume keeps it."""
+    source, source_spec = ppo_source
+    spec = dataclasses.replace(spec_of("ppo", {**PPO_SMALL, "learning_rate": 1e-12}, seeds=1),
+                               init_from=str(source.root))
+    run = RunDir(tmp_path)
+    trainer.train_run(run, spec)
+    ended = latest_state(run, spec)[1]
+    expected = best_seed_fields(source, source_spec)["params"]
+    for x, y in zip(jax.tree.leaves(ended.params), jax.tree.leaves(expected)):
+        np.testing.assert_allclose(x[0], y, rtol=1e-5, atol=1e-7)
+    assert int(ended.env_steps[0]) == PPO_SMALL["total_env_steps"]  # env steps counted from 0
+    assert run.read_spec() == spec and run.read_spec().init_from == str(source.root)
+
+
+@pytest.mark.parametrize("change, error, message", [
+    (dict(algo="sac"), ValueError, "algorithm 'ppo'"),
+    (dict(task="harvest"), ValueError, "task 'point_reach'"),
+])
+def test_a_source_of_another_learner_or_task_is_refused_before_compiling(ppo_source, tmp_path, monkeypatch,
+                                                                         change, error, message):
+    source, _ = ppo_source
+    fields = SAC_SMALL if change.get("algo") == "sac" else PPO_SMALL
+    spec = RunSpec.new(change.get("task", "point_reach"), change.get("algo", "ppo"), fields, {},
+                       init_from=str(source.root))
+    monkeypatch.setattr(trainer, "compile_run", lambda spec: pytest.fail("compiled before refusing"))
+    with pytest.raises(error, match=message):
+        trainer.train_run(RunDir(tmp_path), spec)
+
+
+def test_a_source_without_checkpoint_or_config_is_an_error(tmp_path):
+    empty = RunDir(tmp_path / "empty")
+    empty.write_spec(spec_of("ppo", PPO_SMALL))
+    for source, error, message in ((empty, CheckpointError, "no checkpoint"),
+                                   (RunDir(tmp_path / "nothing"), FileNotFoundError, "not a run directory")):
+        spec = RunSpec.new("point_reach", "ppo", PPO_SMALL, {}, init_from=str(source.root))
+        with pytest.raises(error, match=message):
+            warm_start.source_of(spec)
+
+
+def test_other_network_sizes_are_named(ppo_source):
+    source, _ = ppo_source
+    spec = RunSpec.new("point_reach", "ppo", {**PPO_SMALL, "hidden": (8, 8)}, {}, seeds=1,
+                       init_from=str(source.root))
+    with pytest.raises(ValueError, match="params do not fit"):
+        trainer.warm_started(spec, fresh_state(spec))
+
+
+def test_cli_refuses_resume_with_init_from(tmp_path):
+    with pytest.raises(SystemExit, match="give one of them"):
+        cli.train("point_reach", resume=tmp_path, init_from=tmp_path)
