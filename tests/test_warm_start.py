@@ -16,13 +16,23 @@ from mjx_harvest.run_dir import RunDir, RunSpec
 from tests.test_train import PPO_SMALL, SAC_SMALL, latest_state, spec_of
 
 
-@pytest.fixture(scope="module")
-def ppo_source(tmp_path_factory):
-    """A finished two-seed PPO run on point_reach."""
-    run = RunDir(tmp_path_factory.mktemp("source"))
-    spec = spec_of("ppo", PPO_SMALL)
+SMALL = {"ppo": PPO_SMALL, "sac": SAC_SMALL}
+# What a warm start leaves fresh, per learner.
+FRESH_FIELDS = {"ppo": ("opt_state", "env_state", "episode_return", "key", "train_steps", "env_steps"),
+                "sac": ("actor_opt_state", "critic_opt_state", "alpha_opt_state", "buffer", "env_state",
+                        "episode_return", "noise", "key", "env_steps", "update_steps")}
+
+
+def finished_run(root, algo: str) -> tuple[RunDir, RunSpec]:
+    """A finished two-seed run of ``algo`` on point_reach in ``root``."""
+    run, spec = RunDir(root), spec_of(algo, SMALL[algo])
     trainer.train_run(run, spec)
     return run, spec
+
+
+@pytest.fixture(scope="module")
+def ppo_source(tmp_path_factory):
+    return finished_run(tmp_path_factory.mktemp("source"), "ppo")
 
 
 def best_seed_fields(run: RunDir, spec: RunSpec) -> dict:
@@ -43,9 +53,10 @@ def assert_tree_equal(a, b):
         np.testing.assert_array_equal(x, y)
 
 
-def test_warm_state_has_the_source_networks_in_every_seed_and_fresh_rest(ppo_source):
-    source, source_spec = ppo_source
-    spec = dataclasses.replace(spec_of("ppo", PPO_SMALL, seeds=3, arena_m=1.5), init_from=str(source.root))
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_warm_state_has_the_source_networks_in_every_seed_and_fresh_rest(algo, ppo_source, tmp_path):
+    source, source_spec = ppo_source if algo == "ppo" else finished_run(tmp_path, algo)
+    spec = dataclasses.replace(spec_of(algo, SMALL[algo], seeds=3, arena_m=1.5), init_from=str(source.root))
     fresh = fresh_state(spec)
     warm = trainer.warm_started(spec, fresh)
     expected = best_seed_fields(source, source_spec)
@@ -53,7 +64,8 @@ def test_warm_state_has_the_source_networks_in_every_seed_and_fresh_rest(ppo_sou
         for seed in range(3):
             assert_tree_equal(jax.tree.map(lambda x: x[seed], getattr(warm, name)), fields)
     assert float(expected["obs_stats"].count) > 0  # the source's statistics, not fresh ones
-    for name in ("opt_state", "env_state", "episode_return", "key", "train_steps", "env_steps"):
+    assert set(expected) | set(FRESH_FIELDS[algo]) == {f.name for f in dataclasses.fields(warm)}
+    for name in FRESH_FIELDS[algo]:
         assert_tree_equal(getattr(warm, name), getattr(fresh, name))
 
 
