@@ -86,6 +86,10 @@ class RunDir:
         return {"algo": spec.algo, "seeds": spec.seeds, "wall_clock_s": last["wall_clock_s"],
                 "env_steps": last["env_steps"], "finished": False}
 
+    def best_seed(self) -> int:
+        """The seed the run exported (its summary's ``best_seed``), 0 for a run cut short."""
+        return json.loads(self.summary.read_text())["best_seed"] if self.summary.exists() else 0
+
     def write_spec(self, spec: RunSpec) -> None:
         self.root.mkdir(parents=True, exist_ok=True)
         self.config.write_text(json.dumps(spec.to_json(), indent=2) + "\n")

@@ -162,8 +162,19 @@ def warm_started(spec: RunSpec, state: Any) -> Any:
     (``warm_start``)."""
     source, source_spec = warm_start.source_of(spec)
     _, chunked = build_run(source_spec)
-    fields = get_algorithm(spec.algo).learned_fields
-    return warm_start.apply(state, warm_start.learned_state(source, state_like(source_spec, chunked), fields))
+    learned = warm_start.seed_fields(latest_state(source, source_spec, chunked), source.best_seed(),
+                                     get_algorithm(spec.algo).learned_fields)
+    return warm_start.apply(state, learned)
+
+
+def latest_state(run_dir: RunDir, spec: RunSpec, chunked: chunks.Chunked) -> Any:
+    """The train state [seeds, ...] of the run's latest checkpoint (``chunked`` built from
+    ``spec``); CheckpointError if it has none."""
+    mgr = checkpoints.manager(run_dir.checkpoints)
+    try:
+        return checkpoints.restore_latest(mgr, state_like(spec, chunked))[1]
+    finally:
+        mgr.close()
 
 
 def refuse_existing_run(run_dir: RunDir) -> None:
@@ -283,14 +294,10 @@ def export_run(run_dir: RunDir, seed: int | None = None) -> int:
     checkpoint; returns the seed. Raises CheckpointError if the run has no checkpoint."""
     spec = run_dir.read_spec()
     if seed is None:
-        seed = json.loads(run_dir.summary.read_text())["best_seed"] if run_dir.summary.exists() else 0
+        seed = run_dir.best_seed()
     if not 0 <= seed < spec.seeds:
         raise ValueError(f"--seed must be in [0, {spec.seeds - 1}] for this {spec.seeds}-seed run, got {seed}")
     env, chunked = build_run(spec)
-    mgr = checkpoints.manager(run_dir.checkpoints)
-    try:
-        _, state, _ = checkpoints.restore_latest(mgr, state_like(spec, chunked))
-    finally:
-        mgr.close()
+    state = latest_state(run_dir, spec, chunked)
     export_seed(run_dir, spec, env, jax.tree.map(lambda x: x[seed], state), seed)
     return seed

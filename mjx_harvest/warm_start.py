@@ -8,7 +8,6 @@ are copied, from the source run's best seed to every seed of the new run; optimi
 buffer, env states and counters start fresh, so the new run's env steps count from 0.
 """
 
-import json
 from typing import Any
 
 import jax
@@ -38,20 +37,8 @@ def source_of(spec: RunSpec) -> tuple[RunDir, RunSpec]:
     return source, source_spec
 
 
-def best_seed(source: RunDir) -> int:
-    """The seed the source run exported (its summary's best seed), 0 for a run cut short."""
-    return json.loads(source.summary.read_text())["best_seed"] if source.summary.exists() else 0
-
-
-def learned_state(source: RunDir, like: Any, fields: tuple[str, ...]) -> dict[str, Any]:
-    """{field: pytree} of ``best_seed``'s learned fields in the source's latest checkpoint;
-    ``like`` is the source's train state [seeds, ...] as shapes."""
-    mgr = checkpoints.manager(source.checkpoints)
-    try:
-        _, state, _ = checkpoints.restore_latest(mgr, like)
-    finally:
-        mgr.close()
-    seed = best_seed(source)
+def seed_fields(state: Any, seed: int, fields: tuple[str, ...]) -> dict[str, Any]:
+    """{field: pytree} of seed ``seed``'s ``fields`` in the train state [seeds, ...]."""
     return {name: jax.tree.map(lambda x: x[seed], getattr(state, name)) for name in fields}
 
 

@@ -36,6 +36,8 @@ def ppo_source(tmp_path_factory):
 
 
 def best_seed_fields(run: RunDir, spec: RunSpec) -> dict:
+    """The learned fields of the run's best seed (by its summary), read independently of
+    ``warm_start``."""
     seed = json.loads(run.summary.read_text())["best_seed"]
     state = latest_state(run, spec)[1]
     return {name: jax.tree.map(lambda x: x[seed], getattr(state, name))
