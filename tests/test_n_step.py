@@ -87,6 +87,15 @@ def test_the_newest_transitions_bootstrap_after_fewer_steps():
     np.testing.assert_array_equal(m, [2, 2, 2, 1, 1, 1])
 
 
+def test_the_guides_label_is_the_first_steps():
+    # The label belongs to the start state, like the action: a 4-step transition keeps its first.
+    history = [h.replace(guide_action=-h.obs) for h in random_history(seed=2)]
+    got, _ = sample_n_step(filled(history, STEPS), jax.random.PRNGKey(4), 16, 4, NUM_ENVS, GAMMA)
+    np.testing.assert_array_equal(got.guide_action, -got.obs)
+    assert sample_n_step(filled(random_history(seed=2), STEPS), jax.random.PRNGKey(4), 4, 4, NUM_ENVS,
+                         GAMMA)[0].guide_action is None
+
+
 def test_n_step_cuts_the_capacity_to_a_multiple_of_num_envs():
     assert SACConfig(num_envs=3, buffer_size=8).replay_capacity == 8
     assert SACConfig(num_envs=3, buffer_size=8, n_step=2).replay_capacity == 6

@@ -352,6 +352,54 @@ def test_guide_envs_need_a_task_with_a_scripted_controller():
         init(config, Cliff(), jax.random.PRNGKey(0))
 
 
+def test_the_buffer_keeps_the_guides_action_where_the_actor_is_pulled_toward_it():
+    """With ``bc_target="guide"`` every buffered transition carries the scripted controller's
+    action at its state (point_reach's, worked out by hand) beside the action taken there
+    (the uniform warm-up's); otherwise the buffer has no such field."""
+    env = mjx_harvest.make("point_reach")
+    config = SACConfig().validated(num_envs=4, buffer_size=8, total_env_steps=40, hidden=(8, 8),
+                                   learning_starts=100, bc_weight=1.0, bc_target="guide")
+    setup = make_setup(config, env)
+    ts = init(config, env, jax.random.PRNGKey(0))
+    obs = np.asarray(ts.env_state.obs)
+    ts, _ = jax.jit(lambda s: collect(setup, s))(ts)
+    by_hand = np.clip((obs[:, 2:] - obs[:, :2]) / (1.0 * 0.1), -1.0, 1.0)
+    np.testing.assert_allclose(ts.buffer.data.guide_action[:4], by_hand, atol=1e-6)
+    assert not np.allclose(ts.buffer.data.action[:4], by_hand, atol=1e-2)
+    assert init(config.validated(bc_target="buffer"), env, jax.random.PRNGKey(0)).buffer.data.guide_action is None
+
+
+@pytest.mark.parametrize("decay, weights", [(0, [4.0, 4.0, 4.0, 4.0]), (200, [4.0, 4.0, 2.0, 0.0])])
+def test_the_behaviour_cloning_weight_fades_linearly_from_learning_starts(decay, weights):
+    # env steps 0 and 100 (= learning_starts): the full 4; 200: half of the 200 steps gone; 400: none left.
+    config = SACConfig(bc_weight=4.0, bc_decay_env_steps=decay, learning_starts=100)
+    got = [float(config.bc_weight_at(jnp.asarray(steps))) for steps in (0, 100, 200, 400)]
+    np.testing.assert_allclose(got, weights, rtol=1e-6)
+
+
+def _actor_gap_to_guide(bc_target: str) -> float:
+    """Mean |mode(obs) - guide(obs)| on fresh point_reach states after 400 updates with a
+    strong behaviour-cloning pull toward ``bc_target``, on a buffer of uniform actions."""
+    env = mjx_harvest.make("point_reach", arena_m=0.05)  # goals within reach: the guide's actions inside (-1, 1)
+    config = SACConfig().validated(num_envs=64, buffer_size=1024, total_env_steps=64 * 30, hidden=(32, 32),
+                                   learning_starts=64 * 30, batch_size=128, bc_weight=100.0,
+                                   bc_target=bc_target, learning_rate=1e-3, normalize_obs=False)
+    setup = make_setup(config, env)
+    ts = init(config, env, jax.random.PRNGKey(0))
+    ts = jax.lax.fori_loop(0, 16, lambda _, s: collect(setup, s)[0], ts)
+    ts = jax.jit(lambda s: jax.lax.fori_loop(0, 400, lambda _, t: update(setup, t)[0], s))(ts)
+    state = jax.vmap(env.reset)(jax.random.split(jax.random.PRNGKey(1), 256))
+    gap = setup.networks.mode(ts.actor_params, state.obs) - jax.vmap(env.guide_action)(state)
+    return float(jnp.mean(jnp.abs(gap)))
+
+
+def test_kickstarting_pulls_the_actor_to_the_guide_not_to_the_actions_taken():
+    """The buffer holds only uniform random actions: pulled toward them the actor stays near
+    0, far from the guide; pulled toward the guide's labels it learns the guide."""
+    toward_guide, toward_buffer = _actor_gap_to_guide("guide"), _actor_gap_to_guide("buffer")
+    assert toward_guide < 0.1 < toward_buffer
+
+
 def _first_update_steps(actor_lr_scale: float) -> tuple[float, float]:
     """(largest actor, largest critic) parameter change of one update on a filled buffer."""
     env = mjx_harvest.make("point_reach")
@@ -455,7 +503,8 @@ def test_chunk_traces_once(point_reach, n_step):
     ("learning_starts", -1), ("init_alpha", -0.1), ("grad_clip_norm", 0.0),
     ("total_env_steps", 4), ("eval_episodes", 0), ("chunk_train_steps", 0), ("reward_scale", 0.0),
     ("hidden", (64, 0)), ("batch_size", 1.5), ("normalize_obs", 1), ("target_entropy_per_dim", 0.7),
-    ("guide_envs", -1), ("guide_envs", 16), ("guide_noise", -0.1),
+    ("guide_envs", -1), ("guide_envs", 16), ("guide_noise", -0.1), ("bc_target", "teacher"),
+    ("bc_decay_env_steps", -1),
 ])
 def test_bad_config_raises_naming_the_field(field, value):
     base = SACConfig().validated(num_envs=16, buffer_size=1000)

@@ -20,7 +20,8 @@ class Transition:
     also at a time limit), terminated [] float: 1.0 only when the episode ended for a reason
     other than its time limit, so that bootstrapping stops at terminations and not at
     truncations; ended [] float: 1.0 when the episode ended for any reason (where an n-step
-    sum stops).
+    sum stops); guide_action [act] or None: the task's scripted controller's action at
+    ``obs``, kept only where the actor is pulled toward it (SAC's ``bc_target="guide"``).
     """
 
     obs: jax.Array
@@ -29,6 +30,7 @@ class Transition:
     next_obs: jax.Array
     terminated: jax.Array
     ended: jax.Array
+    guide_action: jax.Array | None = None
 
 
 def soft_bellman_target(
@@ -63,15 +65,16 @@ def critic_loss(
 
 def actor_loss(
     actor_params: Params, critic_params: Params, networks: SACNetworks, obs: jax.Array,
-    key: jax.Array, alpha: jax.Array, data_action: jax.Array, bc_weight: float = 0.0,
+    key: jax.Array, alpha: jax.Array, data_action: jax.Array, bc_weight: float | jax.Array = 0.0,
 ) -> tuple[jax.Array, dict[str, jax.Array]]:
     """``mean_B (alpha log pi(a|s) - min(Q1, Q2)(s, a))`` with ``a ~ pi(.|s)`` reparameterised,
-    plus ``bc_weight`` times the behaviour-cloning term ``mean_B |mode(s) - a_data|^2``
-    (TD3+BC's, Fujimoto & Gu 2021), which holds the deterministic action near the actions the
-    buffer holds for those states.
+    plus ``bc_weight`` times the behaviour-cloning term ``mean_B |mode(s) - a_data|^2``, which
+    holds the deterministic action near ``data_action`` for those states: the actions the
+    buffer holds (TD3+BC's term, Fujimoto & Gu 2021) or a teacher's actions there
+    (kickstarting's, Schmitt et al. 2018).
 
-    obs [B, obs], data_action [B, act]. Metrics carry ``log_prob`` (the batch mean) for the
-    temperature loss.
+    obs [B, obs], data_action [B, act], bc_weight a scalar. Metrics carry ``log_prob`` (the
+    batch mean) for the temperature loss.
     """
     action, log_prob = networks.sample(actor_params, obs, key)
     min_q = jnp.min(networks.q(critic_params, obs, action), axis=-1)

@@ -9,6 +9,7 @@ steps it took give the transition
 
     reward = sum_{k < m} gamma^k r_k,   next_obs = next_obs_{m-1},
     terminated = terminated_{m-1},      steps = m,
+    guide_action = guide_action_0 (where the buffer keeps it),
 
 whose soft Bellman target is ``reward + gamma^m (1 - terminated) V(next_obs)``. As in most
 n-step off-policy learners, the rewards after the first step are those the behaviour policy
@@ -45,9 +46,10 @@ def n_step_transition(steps: Transition, written: jax.Array, gamma: float) -> tu
     last = (m - 1).astype(jnp.int32)
     pick = jax.vmap(lambda x, i: x[i])
     reward = jnp.sum(taken * gamma ** jnp.arange(n) * steps.reward, axis=1)
+    guide_action = None if steps.guide_action is None else steps.guide_action[:, 0]
     return Transition(obs=steps.obs[:, 0], action=steps.action[:, 0], reward=reward,
                       next_obs=pick(steps.next_obs, last), terminated=pick(steps.terminated, last),
-                      ended=pick(steps.ended, last)), m
+                      ended=pick(steps.ended, last), guide_action=guide_action), m
 
 
 def sample_n_step(buffer: replay.ReplayBuffer, key: jax.Array, batch_size: int, n: int, stride: int,

@@ -12,8 +12,12 @@ actor and its log-probs are unchanged; only the behaviour explores in runs of ab
 1 / (1 - rho) steps, the temporally correlated exploration of Eberhard et al. 2023).
 The first ``guide_envs`` envs follow the task's scripted controller (``Env.guide_action``,
 with noise) all run, a stream of demonstrations into the buffer that ``bc_weight`` can pull
-the actor toward. A *chunk* is ``chunk_train_steps`` train steps in a ``lax.scan``. Both
-ways of running share that code (DESIGN.md §2 rule 5):
+the actor toward. With ``bc_target="guide"`` the pull is toward the scripted controller's own
+action at each buffered state instead of the action taken there, so the states are the
+learner's own and the labels a teacher's (kickstarting, Schmitt et al. 2018, on DAgger's
+data, Ross et al. 2011); ``bc_decay_env_steps`` fades the pull out, leaving plain SAC.
+A *chunk* is ``chunk_train_steps`` train steps in a ``lax.scan``. Both ways of running
+share that code (DESIGN.md §2 rule 5):
 
 >>> train = make_train(config, env, on_progress=print)      # the whole run, one program
 >>> train_state, metrics = jax.jit(train)(key)               # or jax.vmap(train)(keys)
@@ -47,6 +51,7 @@ from mjx_harvest.env import Env, State
 from mjx_harvest.wrappers import training_env
 
 Metrics = dict[str, jax.Array]
+BC_TARGETS = ("buffer", "guide")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -67,7 +72,9 @@ class SACConfig(TaskConfig):
     tau: float = 0.005  # Polyak rate of the target critics
     init_alpha: float = 1.0  # initial temperature
     target_entropy_per_dim: float = -1.0  # the temperature's target entropy [nats] per action dimension
-    bc_weight: float = 0.0  # weight of the actor's pull toward the buffer's actions (TD3+BC); 0: plain SAC
+    bc_weight: float = 0.0  # weight of the actor's pull toward bc_target's actions; 0: plain SAC
+    bc_target: str = "buffer"  # "buffer": the actions taken (TD3+BC); "guide": the scripted controller's there
+    bc_decay_env_steps: int = 0  # 0: bc_weight throughout; else it falls linearly to 0 over these env steps
     updates_per_step: int = 8  # gradient updates per train step (per step of all N envs)
     learning_starts: int = 10_000  # env steps collected before the first update
     uniform_warmup: bool = True  # before learning_starts: uniform actions in [-1, 1]; False: the policy samples
@@ -92,6 +99,25 @@ class SACConfig(TaskConfig):
         targets, which find an env's next transition ``num_envs`` slots on."""
         return self.buffer_size if self.n_step == 1 else self.buffer_size // self.num_envs * self.num_envs
 
+    @property
+    def labels_with_guide(self) -> bool:
+        """Whether the buffer keeps the scripted controller's action at each state (the
+        behaviour-cloning target, ``bc_target="guide"``)."""
+        return self.bc_weight > 0 and self.bc_target == "guide"
+
+    @property
+    def uses_guide(self) -> bool:
+        """Whether training calls the task's scripted controller (guided envs or its labels)."""
+        return self.guide_envs > 0 or self.labels_with_guide
+
+    def bc_weight_at(self, env_steps: jax.Array) -> jax.Array:
+        """[] the behaviour-cloning weight after ``env_steps`` collected: ``bc_weight``, or with
+        ``bc_decay_env_steps`` > 0 falling linearly from it at ``learning_starts`` to 0."""
+        if self.bc_decay_env_steps == 0:
+            return jnp.asarray(self.bc_weight, jnp.float32)
+        left = 1.0 - (env_steps - self.learning_starts) / self.bc_decay_env_steps
+        return self.bc_weight * jnp.clip(left, 0.0, 1.0)
+
     def check(self) -> None:
         for name in ("num_envs", "batch_size", "n_step", "updates_per_step", "eval_episodes",
                      "chunk_train_steps"):
@@ -110,6 +136,8 @@ class SACConfig(TaskConfig):
         require(self.guide_noise >= 0, "guide_noise", ">= 0", self.guide_noise)
         require(0 <= self.noise_correlation < 1, "noise_correlation", "in [0, 1)", self.noise_correlation)
         require(self.bc_weight >= 0, "bc_weight", ">= 0", self.bc_weight)
+        require(self.bc_target in BC_TARGETS, "bc_target", f"one of {BC_TARGETS}", self.bc_target)
+        require(self.bc_decay_env_steps >= 0, "bc_decay_env_steps", ">= 0", self.bc_decay_env_steps)
         require(self.target_entropy_per_dim < math.log(2.0), "target_entropy_per_dim",
                 "below log 2 (0.693), a uniform action's entropy", self.target_entropy_per_dim)
         require(LOG_STD_MIN < self.init_log_std < LOG_STD_MAX, "init_log_std",
@@ -167,7 +195,7 @@ def _networks(config: SACConfig, env: Env) -> SACNetworks:
 def make_setup(config: SACConfig, env: Env) -> SACSetup:
     """Checks ``config`` and builds the training env, networks and optimizers for bare ``env``."""
     config.check()
-    if config.guide_envs:  # a task without a scripted controller says so now, not in the chunk's trace
+    if config.uses_guide:  # a task without a scripted controller says so now, not in the chunk's trace
         jax.eval_shape(env.guide_action, jax.eval_shape(env.reset, jax.random.PRNGKey(0)))
     networks = _networks(config, env)
 
@@ -195,7 +223,8 @@ def init_state(setup: SACSetup, key: jax.Array) -> TrainState:
     obs_size, action_size = setup.networks.obs_size, setup.networks.action_size
     zero = jnp.zeros(())
     example = Transition(obs=jnp.zeros(obs_size), action=jnp.zeros(action_size), reward=zero,
-                         next_obs=jnp.zeros(obs_size), terminated=zero, ended=zero)
+                         next_obs=jnp.zeros(obs_size), terminated=zero, ended=zero,
+                         guide_action=jnp.zeros(action_size) if setup.config.labels_with_guide else None)
     log_alpha = jnp.asarray(math.log(setup.config.init_alpha), jnp.float32)
     return TrainState(
         actor_params=actor_params, critic_params=critic_params, target_critic_params=critic_params,
@@ -214,8 +243,10 @@ def init(config: SACConfig, env: Env, key: jax.Array) -> TrainState:
     return init_state(make_setup(config, env), key)
 
 
-def make_transition(obs: jax.Array, action: jax.Array, next_state: State) -> Transition:
-    """The transitions [N] from ``obs`` [N, obs] under ``action`` [N, act] to ``next_state``.
+def make_transition(obs: jax.Array, action: jax.Array, next_state: State,
+                    guide_action: jax.Array | None = None) -> Transition:
+    """The transitions [N] from ``obs`` [N, obs] under ``action`` [N, act] to ``next_state``,
+    with the scripted controller's actions [N, act] at ``obs`` where given.
 
     ``next_obs`` is ``info['final_obs']``, the true next observation also where the episode
     ended and AutoReset already started a new one; only ends that are not time-limit
@@ -223,7 +254,8 @@ def make_transition(obs: jax.Array, action: jax.Array, next_state: State) -> Tra
     """
     terminated = next_state.done * (1.0 - next_state.info["truncated"])
     return Transition(obs=obs, action=action, reward=next_state.reward,
-                      next_obs=next_state.info["final_obs"], terminated=terminated, ended=next_state.done)
+                      next_obs=next_state.info["final_obs"], terminated=terminated, ended=next_state.done,
+                      guide_action=guide_action)
 
 
 def _guided_rows(config: SACConfig) -> jax.Array:
@@ -231,13 +263,12 @@ def _guided_rows(config: SACConfig) -> jax.Array:
     return jnp.arange(config.num_envs) < config.guide_envs
 
 
-def _guided(setup: SACSetup, ts: TrainState, action: jax.Array, key: jax.Array) -> jax.Array:
+def _guided(config: SACConfig, guide: jax.Array, action: jax.Array, key: jax.Array) -> jax.Array:
     """``action`` [N, act] with its first ``guide_envs`` rows replaced by the scripted
-    controller's actions plus N(0, ``guide_noise``^2) noise, clipped to [-1, 1]."""
-    config = setup.config
+    controller's actions ``guide`` [N, act] plus N(0, ``guide_noise``^2) noise, clipped to [-1, 1]."""
     noise = config.guide_noise * jax.random.normal(key, action.shape)
-    guide = jnp.clip(setup.guide(ts.env_state) + noise, -1.0, 1.0)
-    return jnp.where(_guided_rows(config)[:, None], guide, action)
+    guided = jnp.clip(guide + noise, -1.0, 1.0)
+    return jnp.where(_guided_rows(config)[:, None], guided, action)
 
 
 def exploration_noise(rho: float, last: jax.Array, key: jax.Array) -> jax.Array:
@@ -261,15 +292,17 @@ def collect(setup: SACSetup, ts: TrainState) -> tuple[TrainState, Metrics]:
     if config.uniform_warmup:
         random_action = jax.random.uniform(random_key, policy_action.shape, minval=-1.0, maxval=1.0)
         action = jnp.where(ts.env_steps < config.learning_starts, random_action, policy_action)
+    guide = setup.guide(ts.env_state) if config.uses_guide else None
     if config.guide_envs:
-        action = _guided(setup, ts, action, jax.random.fold_in(random_key, 1))
+        action = _guided(config, guide, action, jax.random.fold_in(random_key, 1))
     env_state = setup.env.step(ts.env_state, action)
     episode_return = ts.episode_return + env_state.reward
     ended = env_state.done * ~_guided_rows(config)
     metrics = {"returns_sum": jnp.sum(episode_return * ended), "episodes": jnp.sum(ended)}
     obs_stats = update_stats(ts.obs_stats, obs) if config.normalize_obs else ts.obs_stats
     ts = ts.replace(
-        buffer=replay.add(ts.buffer, make_transition(obs, action, env_state)),
+        buffer=replay.add(ts.buffer, make_transition(obs, action, env_state,
+                                                     guide if config.labels_with_guide else None)),
         obs_stats=obs_stats, env_state=env_state, noise=noise, key=key,
         episode_return=episode_return * (1.0 - env_state.done),
         env_steps=ts.env_steps + config.num_envs)
@@ -303,7 +336,8 @@ def update(setup: SACSetup, ts: TrainState) -> tuple[TrainState, Metrics]:
         setup.critic_optimizer, grads, ts.critic_opt_state, ts.critic_params)
 
     (_, actor_metrics), grads = jax.value_and_grad(actor_loss, has_aux=True)(
-        ts.actor_params, critic_params, networks, batch.obs, actor_key, alpha, batch.action, config.bc_weight)
+        ts.actor_params, critic_params, networks, batch.obs, actor_key, alpha,
+        batch.guide_action if config.labels_with_guide else batch.action, config.bc_weight_at(ts.env_steps))
     actor_params, actor_opt_state = _apply_gradients(
         setup.actor_optimizer, grads, ts.actor_opt_state, ts.actor_params)
 
