@@ -84,6 +84,9 @@ class HarvestConfig(TaskConfig):
     # colliding all pairs finds (tests/test_harvest.py; 16 miss some). -1: every pair.
     broad_phase_pairs: int = 24
     observe_obstacles: bool = False  # beyond the paper: the agent also sees every branch and leaf
+    # -1: a new canopy around each episode's fruit. >= 0 (beyond the paper): the canopy this
+    # seed draws, the same around every fruit, so a blind agent can learn where it is.
+    canopy_seed: int = -1
     # Traced parameters (HarvestParams), defaults:
     k_t: float = 0.3
     k_e: float = 0.034
@@ -100,6 +103,7 @@ class HarvestConfig(TaskConfig):
         require(self.episode_s >= self.control_dt_s, "episode_s", f">= control_dt_s ({self.control_dt_s})", self.episode_s)
         require(self.n_branches >= 1, "n_branches", ">= 1 (branch 0 is the fruit's stem)", self.n_branches)
         require(self.n_leaves >= 0, "n_leaves", ">= 0", self.n_leaves)
+        require(self.canopy_seed >= -1, "canopy_seed", ">= 0, or -1 for a new canopy each episode", self.canopy_seed)
         ok = self.broad_phase_pairs == -1 or self.broad_phase_pairs >= 1
         require(ok, "broad_phase_pairs", ">= 1, or -1 for every pair", self.broad_phase_pairs)
         for name in ("k_t", "k_e", "r_c", "r_s", "kp", "kd", "target_offset_m", "init_noise_rad"):
@@ -173,6 +177,7 @@ class HarvestEnv(MjxEnv):
         return scene.sample_layout(
             key, jnp.asarray(c.fruit_low_m), jnp.asarray(c.fruit_high_m),
             c.n_branches, c.n_leaves, c.branch_gap_m, c.leaf_gap_m,
+            None if c.canopy_seed < 0 else jax.random.PRNGKey(c.canopy_seed),
         )
 
     def _place(self, key: jax.Array, blank: mjx.Data):

@@ -157,6 +157,7 @@ def sample_layout(
     n_leaves: int,
     branch_gap_m: tuple[float, float],
     leaf_gap_m: tuple[float, float],
+    canopy_key: jax.Array | None = None,
 ) -> Layout:
     """A random layout: the fruit uniform in the box [fruit_low, fruit_high] (m).
 
@@ -167,8 +168,15 @@ def sample_layout(
     mostly above the fruit, their centres at a distance in ``leaf_gap_m``, in random
     orientations. So the way in from the front and below is usually clear, from above it
     is not. Mocap rows are ordered fruit, branches, leaves, as ``build_model`` adds them.
+
+    ``canopy_key``, when given, draws the canopy instead of ``key``, which then places only
+    the fruit: the same key gives the same stem, leaves and gaps around every fruit (the
+    side branches still turn with the fruit's direction from the robot).
     """
-    k_fruit, k_stem, k_dir, k_axis, k_gap, k_leaf, k_leaf_gap, k_leaf_rot = jax.random.split(key, 8)
+    k_fruit, *canopy_keys = jax.random.split(key, 8)
+    if canopy_key is not None:
+        canopy_keys = jax.random.split(canopy_key, 7)
+    k_stem, k_dir, k_axis, k_gap, k_leaf, k_leaf_gap, k_leaf_rot = canopy_keys
     fruit = jax.random.uniform(k_fruit, (3,), minval=fruit_low, maxval=fruit_high)
     away = jnp.array([fruit[0], fruit[1], 0.0]) / jnp.linalg.norm(fruit[:2])
 

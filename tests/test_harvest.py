@@ -230,6 +230,26 @@ def test_layouts_leave_the_start_pose_clear(harvest_env):
     assert np.unique(fruit[:, 0]).size == 16  # a new layout per episode
 
 
+def test_a_canopy_seed_puts_the_same_canopy_around_every_fruit():
+    """With ``canopy_seed`` the stem and leaves keep their offsets from the fruit and the
+    leaves their orientations, however the fruit moves; without it they change."""
+    env = mjx_harvest.make("harvest", **FAST_HARVEST, canopy_seed=3)
+    kept = [1, *range(1 + env.config.n_branches, 1 + env.config.n_branches + env.config.n_leaves)]
+
+    def canopy(env, seed):
+        layout = env._sample_layout(jax.random.PRNGKey(seed))
+        offsets = np.asarray(layout.mocap_pos - layout.fruit_pos)[kept]
+        return np.asarray(layout.fruit_pos), offsets, np.asarray(layout.mocap_quat)[kept]
+
+    (fruit_a, offsets_a, quats_a), (fruit_b, offsets_b, quats_b) = canopy(env, 0), canopy(env, 1)
+    assert np.linalg.norm(fruit_a - fruit_b) > 0.05
+    np.testing.assert_allclose(offsets_a, offsets_b, atol=1e-6)
+    np.testing.assert_allclose(quats_a, quats_b, atol=1e-6)
+    fresh = mjx_harvest.make("harvest", **FAST_HARVEST)
+    (_, offsets_a, _), (_, offsets_b, _) = canopy(fresh, 0), canopy(fresh, 1)
+    assert np.abs(offsets_a - offsets_b).max() > 0.01
+
+
 def test_nan_action_is_replaced_and_counted(harvest_env, harvest_fns):
     reset, step = harvest_fns
     state = reset(jax.random.PRNGKey(6))
@@ -269,6 +289,7 @@ def test_quat_z_to_turns_z_onto_the_direction():
     [
         (dict(n_branches=0), "n_branches"),
         (dict(broad_phase_pairs=0), "broad_phase_pairs"),
+        (dict(canopy_seed=-2), "canopy_seed"),
         (dict(kp=-1.0), "kp"),
         (dict(null_space=1), "null_space"),
         (dict(fruit_low_m=(0.9, 0.0, 0.0)), "fruit_low_m"),
