@@ -230,7 +230,7 @@ def test_layouts_leave_the_start_pose_clear(harvest_env):
     assert np.unique(fruit[:, 0]).size == 16  # a new layout per episode
 
 
-def test_a_canopy_seed_puts_the_same_canopy_around_every_fruit():
+def test_a_canopy_seed_puts_the_same_canopy_around_every_fruit(harvest_env):
     """With ``canopy_seed`` the stem and leaves keep their offsets from the fruit and the
     leaves their orientations, however the fruit moves; without it they change."""
     env = mjx_harvest.make("harvest", **FAST_HARVEST, canopy_seed=3)
@@ -245,8 +245,7 @@ def test_a_canopy_seed_puts_the_same_canopy_around_every_fruit():
     assert np.linalg.norm(fruit_a - fruit_b) > 0.05
     np.testing.assert_allclose(offsets_a, offsets_b, atol=1e-6)
     np.testing.assert_allclose(quats_a, quats_b, atol=1e-6)
-    fresh = mjx_harvest.make("harvest", **FAST_HARVEST)
-    (_, offsets_a, _), (_, offsets_b, _) = canopy(fresh, 0), canopy(fresh, 1)
+    (_, offsets_a, _), (_, offsets_b, _) = canopy(harvest_env, 0), canopy(harvest_env, 1)
     assert np.abs(offsets_a - offsets_b).max() > 0.01
 
 
