@@ -11,7 +11,10 @@ episode goes on, so one episode can count both a collision and a harvest.
 Observation, 23 numbers: sin q (7), cos q (7), qdot (7) [rad/s], the distance from the tool
 point to the fruit [m], and the angle [rad] between the hand's pointing axis and the line
 from the tool point to the fruit. The paper (eq. 5) lists exactly these and counts 22; we
-keep every listed quantity, so 23 (``observation_size``). With ``observe_obstacles=True``
+keep every listed quantity, so 23 (``observation_size``). With ``observe_fruit=True`` (beyond
+the paper) 3 more: the vector from the tool point to the fruit [m, world frame], the other
+reading of eq. 5's "Cartesian distance", which tells the agent where the fruit is and not
+only how far. With ``observe_obstacles=True``
 (beyond the paper, whose agent does not see the canopy) 9 more per branch and leaf, in
 ``harvest_scene.mocap_names`` order: its centre relative to the fruit [m] and its body's x
 and z axes (a branch is a capsule along z, a leaf a box thinnest along z).
@@ -83,6 +86,7 @@ class HarvestConfig(TaskConfig):
     # faster there, README). In crowded states 24 find every kind of penetration that
     # colliding all pairs finds (tests/test_harvest.py; 16 miss some). -1: every pair.
     broad_phase_pairs: int = 24
+    observe_fruit: bool = False  # beyond the paper: the agent also sees the tool point's vector to the fruit
     observe_obstacles: bool = False  # beyond the paper: the agent also sees every branch and leaf
     # -1: a new canopy around each episode's fruit. >= 0 (beyond the paper): the canopy this
     # seed draws, the same around every fruit, so a blind agent can learn where it is.
@@ -150,8 +154,9 @@ class HarvestEnv(MjxEnv):
 
     @property
     def observation_size(self) -> int:
+        fruit = 3 if self.config.observe_fruit else 0
         seen = OBSTACLE_FEATURES * len(self.obstacle_bodies) if self.config.observe_obstacles else 0
-        return 3 * NUM_JOINTS + 2 + seen
+        return 3 * NUM_JOINTS + 2 + fruit + seen
 
     @property
     def action_size(self) -> int:
@@ -219,8 +224,10 @@ class HarvestEnv(MjxEnv):
         to_fruit = fruit_pos - tcp
         pointing = data.site_xmat[self.tcp_site].reshape(3, 3)[:, 2]
         angle = jnp.arctan2(jnp.linalg.norm(jnp.cross(pointing, to_fruit)), pointing @ to_fruit)
-        paper = jnp.concatenate([jnp.sin(q), jnp.cos(q), qd, jnp.linalg.norm(to_fruit)[None], angle[None]])
-        return jnp.concatenate([paper, self._obstacles_seen(data, fruit_pos)]) if self.config.observe_obstacles else paper
+        paper = [jnp.sin(q), jnp.cos(q), qd, jnp.linalg.norm(to_fruit)[None], angle[None]]
+        fruit = [to_fruit] if self.config.observe_fruit else []
+        seen = [self._obstacles_seen(data, fruit_pos)] if self.config.observe_obstacles else []
+        return jnp.concatenate(paper + fruit + seen)
 
     def _obstacles_seen(self, data: mjx.Data, fruit_pos: jax.Array) -> jax.Array:
         """[OBSTACLE_FEATURES * obstacles]: per branch and leaf its centre relative to the

@@ -53,19 +53,25 @@ def test_the_guide_is_the_osc_baseline(harvest_env, harvest_fns):
     np.testing.assert_array_equal(harvest_env.guide_action(state), expected)
 
 
-def test_observed_obstacles_match_c_mujoco(harvest_env):
-    """With ``observe_obstacles`` the observation goes on with each branch's and leaf's
-    centre relative to the fruit and its x and z axes, as C MuJoCo's kinematics place them."""
+def test_observed_fruit_and_obstacles_match_c_mujoco(harvest_env):
+    """With ``observe_fruit`` and ``observe_obstacles`` the observation goes on with the tool
+    point's vector to the fruit, then each branch's and leaf's centre relative to the fruit and
+    its x and z axes, as C MuJoCo's kinematics place them."""
     c = harvest_env.config
-    env = mjx_harvest.make("harvest", observe_obstacles=True, control_dt_s=c.control_dt_s, episode_s=c.episode_s)
+    env = mjx_harvest.make("harvest", observe_fruit=True, observe_obstacles=True, control_dt_s=c.control_dt_s,
+                           episode_s=c.episode_s)
     state = jax.jit(env.reset)(jax.random.PRNGKey(2))
     n = len(harvest_scene.mocap_names(env.config.n_branches, env.config.n_leaves)) - 1
-    assert state.obs.shape == (env.observation_size,) == (23 + 9 * n,)
+    assert state.obs.shape == (env.observation_size,) == (23 + 3 + 9 * n,)
     d = mujoco.MjData(env.mj_model)
     d.qpos[:], d.mocap_pos[:], d.mocap_quat[:] = state.data.qpos, state.data.mocap_pos, state.data.mocap_quat
     mujoco.mj_kinematics(env.mj_model, d)
-    seen = np.asarray(state.obs[23:]).reshape(n, 9)
     fruit = np.asarray(state.info["fruit_pos"])
+    to_fruit = fruit - d.site_xpos[env.tcp_site]
+    assert np.linalg.norm(to_fruit) > 0.1
+    np.testing.assert_allclose(state.obs[23:26], to_fruit, atol=1e-5)
+    np.testing.assert_allclose(state.obs[21], np.linalg.norm(to_fruit), rtol=1e-5)
+    seen = np.asarray(state.obs[26:]).reshape(n, 9)
     for row, body in zip(seen, env.obstacle_bodies):
         rot = d.xmat[body].reshape(3, 3)
         np.testing.assert_allclose(row, np.concatenate([d.xpos[body] - fruit, rot[:, 0], rot[:, 2]]), atol=1e-5)
