@@ -14,10 +14,10 @@ from the tool point to the fruit. The paper (eq. 5) lists exactly these and coun
 keep every listed quantity, so 23 (``observation_size``). With ``observe_fruit=True`` (beyond
 the paper) 3 more: the vector from the tool point to the fruit [m, world frame], the other
 reading of eq. 5's "Cartesian distance", which tells the agent where the fruit is and not
-only how far. With ``observe_obstacles=True``
-(beyond the paper, whose agent does not see the canopy) 9 more per branch and leaf, in
-``harvest_scene.mocap_names`` order: its centre relative to the fruit [m] and its body's x
-and z axes (a branch is a capsule along z, a leaf a box thinnest along z).
+only how far. With ``observe_obstacles=True`` (beyond the paper, whose agent does not see
+the canopy) 9 more per branch and leaf, in ``harvest_scene.mocap_names`` order: its centre
+relative to the fruit [m] and its body's x and z axes (a branch is a capsule along z, a leaf
+a box thinnest along z).
 
 Action, in [-1, 1]: ``[x_desired (3), tau_null (7)]``; with ``null_space=False`` only
 ``x_desired`` (the paper's "OSC + RL without tau_null"). ``x_desired`` is the OSC target
