@@ -40,10 +40,14 @@ class Segments(NamedTuple):
 
 
 def _start(batched: Batched, key: jax.Array, params: Any = None) -> Progress:
-    state = batched.reset(key, params)
-    totals = {"score": jnp.zeros(batched.batch_size),
-              **{k: jnp.zeros(batched.batch_size) for k in state.metrics}}
-    return Progress(state, totals, jnp.ones(batched.batch_size))
+    return _begin(batched.reset(key, params))
+
+
+def _begin(state: State) -> Progress:
+    """Zero totals for the episodes of the batched ``state`` just reset."""
+    size = state.done.shape[0]
+    totals = {"score": jnp.zeros(size), **{k: jnp.zeros(size) for k in state.metrics}}
+    return Progress(state, totals, jnp.ones(size))
 
 
 def _advance(batched: Batched, policy: Policy, progress: Progress, steps: int) -> Progress:
@@ -71,6 +75,15 @@ def make_evaluate(env: Env, policy: Policy, num_episodes: int) -> Callable[..., 
         return whole.advance(whole.start(key, params)).totals
 
     return evaluate
+
+
+def evaluate_layouts(env: Env, policy: Policy, keys: jax.Array, params: Any = None) -> dict[str, jax.Array]:
+    """``make_evaluate``'s per-episode totals [B] for episodes begun by ``env.reset(keys[i])``
+    (keys [B, 2]): any choice of layouts, repeated ones too. ``make_evaluate(env, policy,
+    N)(key)`` plays the layouts of ``keys = jax.random.split(key, N)``."""
+    params = env.default_params() if params is None else params
+    state = jax.vmap(env.reset, in_axes=(0, None))(keys, params)
+    return _advance(Batched(env, keys.shape[0]), policy, _begin(state), env.episode_length).totals
 
 
 def segment_length(episode_length: int, segments: int) -> int:

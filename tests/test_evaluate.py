@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from trigger_env import TriggerConfig, TriggerEnv
 
-from mjx_harvest.evaluate import make_evaluate, make_segments, segment_length
+from mjx_harvest.evaluate import evaluate_layouts, make_evaluate, make_segments, segment_length
 
 EPISODES = 8
 
@@ -41,3 +41,26 @@ def test_segments_give_the_whole_evaluation(segments):
         np.testing.assert_array_equal(totals["score"], expected)
         np.testing.assert_array_equal(totals["hit"], expected)
     np.testing.assert_array_equal(played.live, np.zeros(EPISODES))
+
+
+def _fire_at_key_step(state):
+    """Each episode acts 1 from step (its key's last word mod 5) on: its score and length
+    depend on its key alone."""
+    fire_from = (state.info["key"][:, -1] % 5).astype(jnp.float32)
+    return (state.obs[:, 0] >= fire_from)[:, None].astype(jnp.float32)
+
+
+def test_evaluate_layouts_plays_the_layouts_of_its_keys():
+    """The keys make_evaluate splits give its totals; any pick of them, repeats included,
+    gives those episodes' totals."""
+    env = TriggerEnv(TriggerConfig(episode_steps=3))
+    key = jax.random.PRNGKey(3)
+    whole = jax.jit(make_evaluate(env, _fire_at_key_step, EPISODES))(key)
+    keys = jax.random.split(key, EPISODES)
+    assert len(set(np.asarray(whole["score"]).tolist())) == 2  # both endings occur
+    same = evaluate_layouts(env, _fire_at_key_step, keys)
+    pick = np.array([5, 0, 5, 7])
+    picked = evaluate_layouts(env, _fire_at_key_step, keys[pick])
+    for name in whole:
+        np.testing.assert_array_equal(same[name], whole[name])
+        np.testing.assert_array_equal(picked[name], np.asarray(whole[name])[pick])

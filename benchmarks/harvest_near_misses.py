@@ -1,0 +1,138 @@
+"""Near misses: how many of the layouts a trained harvest policy fails a small nudge harvests.
+
+The policy (a run directory or exported policy) first plays ``--episodes`` layouts
+deterministically, the layouts ``mjx-harvest eval harvest --episodes N --seed S`` plays.
+Each layout it fails is then played ``--trials`` more times with Gaussian noise of
+each of the ``--noise-stds`` added to every action (in the [-1, 1] action units;
+clipped), a new draw per agent step and trial. A failed layout that at least one nudged trial harvests is a near
+miss: a harvest without collision exists close to the policy's own path, so a better
+policy of the same observation could take it. A layout no trial harvests may still be
+harvestable from far off that path; the count is a lower bound on what is reachable.
+
+With the default scales 0.25 in action units moves ``x_desired`` by 6 cm and ``tau_null``
+by a quarter of its range per decision. Prints a table and writes
+``benchmarks/results/harvest_near_misses.json``.
+
+    python benchmarks/harvest_near_misses.py --policy runs/harvest_ppo --episodes 128
+"""
+
+from pathlib import Path
+
+import mjx_harvest  # noqa: F401  (sets the XLA flags before jax starts)
+import jax
+import jax.numpy as jnp
+import numpy as np
+import tyro
+from rich.console import Console
+from rich.table import Table
+
+from mjx_harvest.envs import harvest_table
+from mjx_harvest.evaluate import evaluate_layouts
+from mjx_harvest.export import load_policy, policy_info
+from mjx_harvest.provenance import provenance, write_json
+from mjx_harvest.run_dir import RunDir
+
+
+def nudged(act, noise_std: float):
+    """The batched policy ``act(obs) + noise_std * N(0, 1)``, clipped to [-1, 1]; the noise
+    of episode i at step t is drawn from its env key, i and t, so repeats of one layout at
+    different batch positions get different noise."""
+
+    def policy(state):
+        actions = act(state.obs)
+        keys = jax.vmap(lambda k, i, t: jax.random.fold_in(jax.random.fold_in(k, i), t))(
+            state.info["key"], jnp.arange(actions.shape[0]), state.info["steps"])
+        noise = jax.vmap(lambda k: jax.random.normal(k, actions.shape[1:]))(keys)
+        return jnp.clip(actions + noise_std * noise, -1.0, 1.0)
+
+    return policy
+
+
+def summarise_nudges(trials: dict, failed: np.ndarray, num_trials: int, episodes: int) -> dict:
+    """``trials``: totals [failed * num_trials] of a nudged pass, ``num_trials`` consecutive
+    ones per failed layout, of ``episodes`` layouts in all."""
+    harvested = (np.asarray(trials["success"]) > 0).reshape(len(failed), num_trials)
+    collided = (np.asarray(trials["collision"]) > 0).reshape(len(failed), num_trials)
+    rescued = int(harvested.any(axis=1).sum())
+    return {
+        "trials_harvested": harvested.sum(axis=1).tolist(),
+        "trials_collided": collided.sum(axis=1).tolist(),
+        "nudged_success_rate_on_failed": float(harvested.mean()) if harvested.size else 0.0,
+        "near_misses": rescued,
+        "best_of_trials_success_rate": (episodes - len(failed) + rescued) / episodes,
+    }
+
+
+def any_nudge(passes: dict, episodes: int) -> dict:
+    """Over all passes (``summarise_nudges`` rows of the same failed layouts): the failed
+    layouts some trial of some std harvested, and the success rate counting them."""
+    harvested = np.array([p["trials_harvested"] for p in passes.values()])  # [stds, failed]
+    rescued = int((harvested.sum(axis=0) > 0).sum())
+    return {"near_misses_any_std": rescued,
+            "best_of_all_trials_success_rate": (episodes - harvested.shape[1] + rescued) / episodes}
+
+
+def main(policy: Path, episodes: int = 128, trials: int = 32, noise_stds: tuple[float, ...] = (0.25, 0.5),
+         seed: int = 0,
+         out: Path = Path("benchmarks/results/harvest_near_misses.json")) -> None:
+    """Plays the policy on ``episodes`` layouts, then its failures ``trials`` times nudged.
+
+    Args:
+      policy: a harvest run directory (its policy.jaxexport) or an exported policy file.
+      episodes: layouts of the deterministic pass.
+      trials: nudged trials per failed layout.
+      noise_stds: the nudges' standard deviations in action units (actions lie in [-1, 1]),
+        a nudged pass each.
+      seed: PRNG seed of the layouts (as eval's --seed).
+      out: the results JSON.
+    """
+    if episodes < 1 or trials < 1 or not noise_stds or min(noise_stds) < 0:
+        raise SystemExit(f"--episodes and --trials must be >= 1 and --noise-stds >= 0, got {episodes}, {trials} "
+                         f"and {noise_stds}")
+    artifact = RunDir(policy).policy if policy.is_dir() else policy
+    if not artifact.exists():
+        raise SystemExit(f"no exported policy at {artifact}: write it with `mjx-harvest export RUN_DIR`")
+    info = policy_info(artifact)
+    if info["task"] != "harvest":
+        raise SystemExit(f"{policy} is a policy for {info['task']!r}, not harvest")
+    env = mjx_harvest.make("harvest", **info["task_config"])
+    act = load_policy(artifact)
+    keys = jax.random.split(jax.random.PRNGKey(seed), episodes)
+    console = Console()
+    with console.status(f"deterministic pass: {episodes} layouts"):
+        first = jax.device_get(jax.jit(lambda k: evaluate_layouts(env, lambda s: act(s.obs), k))(keys))
+    failed = np.flatnonzero(np.asarray(first["success"]) <= 0)
+    repeats = jnp.repeat(keys[failed], trials, axis=0)
+    play = jax.jit(lambda k, std: evaluate_layouts(env, nudged(act, std), k))
+    passes = {}
+    for std in noise_stds:
+        with console.status(f"nudged pass, std {std}: {len(failed)} failed layouts x {trials} trials"):
+            totals = jax.device_get(play(repeats, std)) if len(failed) else {"success": [], "collision": []}
+        passes[str(std)] = summarise_nudges(totals, failed, trials, episodes)
+    summary = {"deterministic": harvest_table.summarise(first), "failed_layouts": failed.tolist(),
+               "nudged_by_std": passes, **any_nudge(passes, episodes)}
+    write_json(out, {**provenance(), "policy": str(policy), "episodes": episodes, "trials": trials, "seed": seed,
+                     **summary})
+    _print(console, summary, episodes, trials)
+
+
+def _print(console: Console, summary: dict, episodes: int, trials: int) -> None:
+    passes = summary["nudged_by_std"]
+    table = Table(title=f"harvest near misses: trials of {trials} harvested / collided, per nudge std")
+    table.add_column("layout", justify="right")
+    for std in passes:
+        table.add_column(f"std {std}", justify="right")
+    for i, layout in enumerate(summary["failed_layouts"]):
+        table.add_row(str(layout), *(f"{p['trials_harvested'][i]} / {p['trials_collided'][i]}" for p in passes.values()))
+    console.print(table)
+    console.print(f"deterministic: {summary['deterministic']['success_rate']:.1%} of {episodes} layouts")
+    failed = len(summary["failed_layouts"])
+    for std, p in passes.items():
+        console.print(f"std {std}: near misses {p['near_misses']} of {failed} failed; "
+                      f"best of {trials} trials {p['best_of_trials_success_rate']:.1%}")
+    console.print(f"any std: near misses {summary['near_misses_any_std']} of {failed} failed; "
+                  f"best of {trials * len(passes)} trials {summary['best_of_all_trials_success_rate']:.1%}")
+
+
+if __name__ == "__main__":
+    tyro.cli(main)

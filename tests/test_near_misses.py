@@ -1,0 +1,51 @@
+"""benchmarks/harvest_near_misses.py: the nudged policy and the per-layout counts."""
+
+import sys
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from trigger_env import TriggerConfig, TriggerEnv
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+from harvest_near_misses import any_nudge, nudged, summarise_nudges  # noqa: E402
+
+
+def _reset_batch(keys):
+    env = TriggerEnv(TriggerConfig())
+    return jax.vmap(env.reset, in_axes=(0, None))(keys, None)
+
+
+def _half(obs):
+    return jnp.full((obs.shape[0], 2), 0.5)
+
+
+def test_nudge_of_zero_is_the_policy_and_repeats_get_their_own_noise():
+    """Four copies of one layout: std 0 leaves the actions; std 0.3 moves them by noise of
+    about that size, different per copy, clipped to [-1, 1]."""
+    state = _reset_batch(jnp.repeat(jax.random.PRNGKey(0)[None], 4, axis=0))
+    np.testing.assert_array_equal(nudged(_half, 0.0)(state), np.full((4, 2), 0.5))
+    actions = np.asarray(nudged(_half, 0.3)(state))
+    assert len({tuple(row) for row in actions.round(6)}) == 4
+    assert np.all(np.abs(actions) <= 1.0) and 0.05 < np.std(actions - 0.5) < 1.0
+    wide = np.asarray(nudged(_half, 10.0)(state))
+    assert np.all(np.abs(wide) <= 1.0) and np.any(np.abs(wide) == 1.0)
+
+
+def test_summarise_nudges_counts_per_failed_layout():
+    """Two failed layouts of 10, three trials each: layout A harvested once and collided
+    twice, layout B collided once and timed out twice."""
+    trials = {"success": np.array([0, 1, 0, 0, 0, 0]), "collision": np.array([1, 0, 1, 0, 1, 0])}
+    summary = summarise_nudges(trials, np.array([2, 7]), 3, 10)
+    assert summary["trials_harvested"] == [1, 0] and summary["trials_collided"] == [2, 1]
+    assert summary["near_misses"] == 1
+    assert summary["best_of_trials_success_rate"] == 0.9
+    assert summary["nudged_success_rate_on_failed"] == 1 / 6
+
+
+def test_any_nudge_counts_a_layout_once_whatever_std_harvested_it():
+    """Three failed layouts of 20: the first harvested by both stds, the second by the
+    second only, the third by neither."""
+    passes = {"0.1": {"trials_harvested": [2, 0, 0]}, "0.5": {"trials_harvested": [1, 3, 0]}}
+    assert any_nudge(passes, 20) == {"near_misses_any_std": 2, "best_of_all_trials_success_rate": 19 / 20}
