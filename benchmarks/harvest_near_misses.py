@@ -1,16 +1,17 @@
 """Near misses: how many of the layouts a trained harvest policy fails a small nudge harvests.
 
-The policy (a run directory or exported policy) first plays ``--episodes`` layouts
-deterministically, the layouts ``mjx-harvest eval harvest --episodes N --seed S`` plays.
-Each layout it fails is then played ``--trials`` more times with Gaussian noise of
-each of the ``--noise-stds`` added to every action (in the [-1, 1] action units;
-clipped), a new draw per agent step and trial. A failed layout that at least one nudged trial harvests is a near
-miss: a harvest without collision exists close to the policy's own path, so a better
-policy of the same observation could take it. A layout no trial harvests may still be
-harvestable from far off that path; the count is a lower bound on what is reachable.
+The policy (what ``mjx-harvest eval --policy`` takes: a run directory, an exported policy
+or a baseline name) first plays ``--episodes`` layouts deterministically, the layouts
+``mjx-harvest eval harvest --episodes N --seed S`` plays. Each layout it fails is then
+played ``--trials`` more times with Gaussian noise of each of the ``--noise-stds`` added
+to every action (in the [-1, 1] action units; clipped), a new draw per agent step and
+trial. A failed layout that at least one nudged trial harvests is a near miss: a harvest
+without collision exists close to the policy's own path, so a better policy of the same
+observation could take it. A layout no trial harvests may still be harvestable from far
+off that path; the count is a lower bound on what is reachable.
 
-With the default scales 0.25 in action units moves ``x_desired`` by 6 cm and ``tau_null``
-by a quarter of its range per decision. Prints a table and writes
+With the task's default action scales a nudge of 0.25 moves ``x_desired`` by 6 cm and
+``tau_null`` by a quarter of its range per decision. Prints a table and writes
 ``benchmarks/results/harvest_near_misses.json``.
 
     python benchmarks/harvest_near_misses.py --policy runs/harvest_ppo --episodes 128
@@ -28,18 +29,17 @@ from rich.table import Table
 
 from mjx_harvest.envs import harvest_table
 from mjx_harvest.evaluate import evaluate_layouts
-from mjx_harvest.export import load_policy, policy_info
+from mjx_harvest.policies import resolve
 from mjx_harvest.provenance import provenance, write_json
-from mjx_harvest.run_dir import RunDir
 
 
 def nudged(act, noise_std: float):
-    """The batched policy ``act(obs) + noise_std * N(0, 1)``, clipped to [-1, 1]; the noise
-    of episode i at step t is drawn from its env key, i and t, so repeats of one layout at
-    different batch positions get different noise."""
+    """The batched policy ``act(state) + noise_std * N(0, 1)``, clipped to [-1, 1]; the
+    noise of episode i at step t is drawn from its env key, i and t, so repeats of one
+    layout at different batch positions get different noise."""
 
     def policy(state):
-        actions = act(state.obs)
+        actions = act(state)
         keys = jax.vmap(lambda k, i, t: jax.random.fold_in(jax.random.fold_in(k, i), t))(
             state.info["key"], jnp.arange(actions.shape[0]), state.info["steps"])
         noise = jax.vmap(lambda k: jax.random.normal(k, actions.shape[1:]))(keys)
@@ -72,13 +72,13 @@ def any_nudge(passes: dict, episodes: int) -> dict:
             "best_of_all_trials_success_rate": (episodes - harvested.shape[1] + rescued) / episodes}
 
 
-def main(policy: Path, episodes: int = 128, trials: int = 32, noise_stds: tuple[float, ...] = (0.25, 0.5),
-         seed: int = 0,
-         out: Path = Path("benchmarks/results/harvest_near_misses.json")) -> None:
+def main(policy: str, episodes: int = 128, trials: int = 32, noise_stds: tuple[float, ...] = (0.1, 0.25, 0.5),
+         seed: int = 0, out: Path = Path("benchmarks/results/harvest_near_misses.json")) -> None:
     """Plays the policy on ``episodes`` layouts, then its failures ``trials`` times nudged.
 
     Args:
-      policy: a harvest run directory (its policy.jaxexport) or an exported policy file.
+      policy: a harvest run directory (its policy.jaxexport), an exported policy file or a
+        baseline name (osc, gravity).
       episodes: layouts of the deterministic pass.
       trials: nudged trials per failed layout.
       noise_stds: the nudges' standard deviations in action units (actions lie in [-1, 1]),
@@ -89,21 +89,19 @@ def main(policy: Path, episodes: int = 128, trials: int = 32, noise_stds: tuple[
     if episodes < 1 or trials < 1 or not noise_stds or min(noise_stds) < 0:
         raise SystemExit(f"--episodes and --trials must be >= 1 and --noise-stds >= 0, got {episodes}, {trials} "
                          f"and {noise_stds}")
-    artifact = RunDir(policy).policy if policy.is_dir() else policy
-    if not artifact.exists():
-        raise SystemExit(f"no exported policy at {artifact}: write it with `mjx-harvest export RUN_DIR`")
-    info = policy_info(artifact)
-    if info["task"] != "harvest":
-        raise SystemExit(f"{policy} is a policy for {info['task']!r}, not harvest")
-    env = mjx_harvest.make("harvest", **info["task_config"])
-    act = load_policy(artifact)
+    try:
+        choice = resolve("harvest", policy, mjx_harvest.make("harvest"))
+    except (ValueError, FileNotFoundError) as error:
+        raise SystemExit(str(error)) from error
+    env = mjx_harvest.make("harvest", **choice.task_config)
+    params = env.default_params().replace(**choice.param_overrides)
     keys = jax.random.split(jax.random.PRNGKey(seed), episodes)
     console = Console()
     with console.status(f"deterministic pass: {episodes} layouts"):
-        first = jax.device_get(jax.jit(lambda k: evaluate_layouts(env, lambda s: act(s.obs), k))(keys))
+        first = jax.device_get(jax.jit(lambda k: evaluate_layouts(env, choice.policy, k, params))(keys))
     failed = np.flatnonzero(np.asarray(first["success"]) <= 0)
     repeats = jnp.repeat(keys[failed], trials, axis=0)
-    play = jax.jit(lambda k, std: evaluate_layouts(env, nudged(act, std), k))
+    play = jax.jit(lambda k, std: evaluate_layouts(env, nudged(choice.policy, std), k, params))
     passes = {}
     for std in noise_stds:
         with console.status(f"nudged pass, std {std}: {len(failed)} failed layouts x {trials} trials"):
@@ -111,7 +109,7 @@ def main(policy: Path, episodes: int = 128, trials: int = 32, noise_stds: tuple[
         passes[str(std)] = summarise_nudges(totals, failed, trials, episodes)
     summary = {"deterministic": harvest_table.summarise(first), "failed_layouts": failed.tolist(),
                "nudged_by_std": passes, **any_nudge(passes, episodes)}
-    write_json(out, {**provenance(), "policy": str(policy), "episodes": episodes, "trials": trials, "seed": seed,
+    write_json(out, {**provenance(), "policy": policy, "episodes": episodes, "trials": trials, "seed": seed,
                      **summary})
     _print(console, summary, episodes, trials)
 

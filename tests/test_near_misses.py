@@ -17,8 +17,8 @@ def _reset_batch(keys):
     return jax.vmap(env.reset, in_axes=(0, None))(keys, None)
 
 
-def _half(obs):
-    return jnp.full((obs.shape[0], 2), 0.5)
+def _half(state):
+    return jnp.full((state.obs.shape[0], 2), 0.5)
 
 
 def test_nudge_of_zero_is_the_policy_and_repeats_get_their_own_noise():
