@@ -47,10 +47,11 @@ def evaluate(
     Args:
       task: registered task name (e.g. harvest).
       policy: baseline names (harvest: osc, gravity; ball_balance: pd, pd_clear), run directories or exported policy
-        files, each optionally as NAME=WHAT to name its row (e.g. osc_rl=runs/harvest_sac).
+        files, each optionally as NAME=WHAT to name its row (e.g. osc_rl=runs/harvest_sac). A trained policy plays
+        in the task config it was trained with, --override on top; a baseline in the default config.
       episodes: number of episodes, all run side by side in one batch.
       seed: PRNG seed of the episodes' layouts.
-      override: task config overrides as key=value (e.g. n_branches=2 kp=50.0).
+      override: task config overrides as key=value (e.g. n_branches=2 kp=50.0), for every policy.
       out: results JSON to write or update (default runs/eval/TASK_table.json; the published tables are
         benchmarks/results/TASK_table.json, which the experiments/ scripts name).
     """
