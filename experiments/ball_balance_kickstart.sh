@@ -2,7 +2,7 @@
 # Kickstarted SAC on ball_balance at GPU scale (README, "Kickstarted SAC"), the run that
 # gives issue 4's GPU row: the ("ball_balance", "sac") GPU preset with the paper's Adam 1e-4
 # and batch 128, the actor pulled toward pd_clear's action at the states it visits
-# (bc_target=guide bc_weight=100, n_step=25), cut at TRAIN_S seconds of wall clock (the
+# (bc_target=guide bc_weight=300, n_step=25), cut at TRAIN_S seconds of wall clock (the
 # issue's 5 minutes by default, compilation included), then evaluated over EPISODES
 # episodes as row sac_kickstart of TABLE. A cut run keeps its last chunk's checkpoint;
 # export writes its policy. A CPU smoke run: PRESET=cpu TRAIN_S=240 EPISODES=4.
@@ -13,7 +13,7 @@ TRAIN_S=${TRAIN_S:-300}
 EPISODES=${EPISODES:-1000}
 TABLE=${TABLE:-benchmarks/results/ball_balance_table.json}
 timeout -s INT -k 20 "$TRAIN_S" python -m mjx_harvest train ball_balance --algo sac --preset "$PRESET" --eval-every 5 \
-  --config n_step=25 bc_target=guide bc_weight=100 uniform_warmup=false init_alpha=0.005 learning_rate=1e-4 \
+  --config n_step=25 bc_target=guide bc_weight=300 uniform_warmup=false init_alpha=0.005 learning_rate=1e-4 \
   batch_size=128 --out "$RUNS/ball_balance_sac_kickstart"
 python -m mjx_harvest export "$RUNS/ball_balance_sac_kickstart" || exit
 python -m mjx_harvest eval ball_balance --episodes "$EPISODES" \
