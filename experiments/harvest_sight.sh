@@ -4,16 +4,19 @@
 # observe_obstacles=true (row ppo_sees), each cut at TRAIN_S seconds of wall clock,
 # compilation included (the osc_rl_ppo row's 380 s by default), then both evaluated over
 # 1000 episodes on the same layouts. A cut run keeps its last chunk's checkpoint; export
-# writes its policy.
+# writes its policy. ROWS=ppo_sees trains only the seeing run, to fit one 600 s call: its
+# 1000 episodes are the same layouts as the osc_rl_ppo row of harvest_table.json.
 set -uo pipefail
 RUNS=${RUNS:-runs}
 TRAIN_S=${TRAIN_S:-380}
 TABLE=${TABLE:-runs/eval/harvest_sight_table.json}
-for row in ppo_blind ppo_sees; do
+ROWS=${ROWS:-ppo_blind ppo_sees}
+policies=()
+for row in $ROWS; do
   sight=$([ "$row" = ppo_sees ] && echo true || echo false)
   timeout -s INT -k 20 "$TRAIN_S" python -m mjx_harvest train harvest --algo ppo --total-env-steps 2048000 \
     --eval-every 1 --override "observe_obstacles=$sight" --out "$RUNS/$row"
   python -m mjx_harvest export "$RUNS/$row" || exit
+  policies+=("$row=$RUNS/$row")
 done
-python -m mjx_harvest eval harvest --episodes 1000 --policy "ppo_blind=$RUNS/ppo_blind" \
-  "ppo_sees=$RUNS/ppo_sees" --out "$TABLE"
+python -m mjx_harvest eval harvest --episodes 1000 --policy "${policies[@]}" --out "$TABLE"
