@@ -5,8 +5,8 @@
 # warm-started from FROM_RUN), each later one from the stage before (--init-from, fresh
 # optimiser), into RUNS/NAME_s1 ... RUNS/NAME_sSTAGES, and appends each stage's wall clock
 # in seconds to RUNS/NAME.times. Arguments after the first three (and FROM_RUN) go to every
-# stage's `mjx-harvest train`, e.g. --override n_leaves=1. A second --config there would
-# replace the recipe's; put more learner fields in CONFIG instead, e.g.
+# stage's `mjx-harvest train`, e.g. --override n_leaves=1. More learner fields go in CONFIG,
+# after the recipe's (the CLI refuses a second --config), e.g.
 # CONFIG="update_epochs=2 learning_rate=1e-4". Each stage is exported.
 set -euo pipefail
 NAME=$1; SEED=$2; STAGES=$3; shift 3

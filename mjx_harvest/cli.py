@@ -8,6 +8,7 @@
 """
 
 import dataclasses
+import sys
 import time
 from pathlib import Path
 from typing import Annotated, Literal
@@ -29,6 +30,9 @@ from mjx_harvest.run_dir import RunDir, RunSpec
 from mjx_harvest.trainer import TrainingDiverged, export_run, plot_curves, train_run
 
 console = Console()
+
+# Options that take several values after one flag (tuple fields of the subcommands).
+MULTI_VALUE_FLAGS = ("--config", "--override", "--policy", "--metrics")
 
 # Per task: the table ``eval`` prints and writes to runs/eval/TASK_table.json (or --out).
 TASK_TABLES = {"harvest": harvest_table.TABLE, "ball_balance": ball_balance_table.TABLE}
@@ -278,9 +282,21 @@ def plot(run_dir: Annotated[Path, tyro.conf.Positional], metrics: tuple[str, ...
     console.print(f"wrote {out or run.curves}")
 
 
+def reject_repeated_flags(argv: list[str]) -> None:
+    """Raises ValueError where an option that takes several values (``--config``,
+    ``--override``, ``--policy``, ``--metrics``) is given more than once: the parser would keep
+    only the last one's values and drop the others without a word."""
+    for flag in MULTI_VALUE_FLAGS:
+        count = sum(arg == flag or arg.startswith(flag + "=") for arg in argv)
+        if count > 1:
+            raise ValueError(f"{flag} is given {count} times, and only the last would count: "
+                             f"give all its values after one {flag} (e.g. {flag} A B)")
+
+
 def main() -> None:
     """Entry point of the ``mjx-harvest`` console script."""
     try:
+        reject_repeated_flags(sys.argv[1:])
         tyro.extras.subcommand_cli_from_dict({"train": train, "export": export, "eval": evaluate, "trace": trace,
                                               "plot": plot},
                                              prog="mjx-harvest")

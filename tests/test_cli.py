@@ -82,3 +82,9 @@ def test_console_script_reports_a_bad_override_without_a_traceback():
                          capture_output=True, text=True, timeout=120)
     assert run.returncode != 0
     assert "n_branches" in run.stderr and "Traceback" not in run.stderr
+
+
+def test_a_repeated_multi_value_flag_is_refused_and_one_is_accepted():
+    with pytest.raises(ValueError, match="--config is given 2 times"):
+        cli.reject_repeated_flags(["train", "harvest", "--config", "a=1", "--config=b=2"])
+    cli.reject_repeated_flags(["train", "harvest", "--config", "a=1", "b=2", "--override", "kp=5"])
