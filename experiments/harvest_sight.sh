@@ -13,7 +13,11 @@ TABLE=${TABLE:-runs/eval/harvest_sight_table.json}
 ROWS=${ROWS:-ppo_blind ppo_sees}
 policies=()
 for row in $ROWS; do
-  sight=$([ "$row" = ppo_sees ] && echo true || echo false)
+  case $row in
+    ppo_blind) sight=false ;;
+    ppo_sees) sight=true ;;
+    *) echo "ROWS: unknown row '$row'; choose from ppo_blind ppo_sees" >&2; exit 2 ;;
+  esac
   timeout -s INT -k 20 "$TRAIN_S" python -m mjx_harvest train harvest --algo ppo --total-env-steps 2048000 \
     --eval-every 1 --override "observe_obstacles=$sight" --out "$RUNS/$row"
   python -m mjx_harvest export "$RUNS/$row" || exit
