@@ -1,14 +1,12 @@
 #!/usr/bin/env bash
 # The blind/seeing A/B of harvest PPO at GPU scale (README, "The agent is blind to the
 # canopy"): the PPO GPU preset with the paper's observation (row ppo_blind) and with
-# observe_obstacles=true (row ppo_sees), each cut at TRAIN_S seconds of wall clock,
-# compilation included (the osc_rl_ppo row's 380 s by default), then both evaluated over
-# 1000 episodes on the same layouts. A cut run keeps its last chunk's checkpoint; export
-# writes its policy. ROWS=ppo_sees trains only the seeing run, to fit one 600 s call: its
+# observe_obstacles=true (row ppo_sees), each cut at TRAIN_S seconds of wall clock
+# by experiments/harvest_ppo_cut.sh, then both evaluated over 1000 episodes on the same
+# layouts. ROWS=ppo_sees trains only the seeing run, to fit one 600 s call: its
 # 1000 episodes are the same layouts as the osc_rl_ppo row of harvest_table.json.
 set -uo pipefail
 RUNS=${RUNS:-runs}
-TRAIN_S=${TRAIN_S:-380}
 TABLE=${TABLE:-runs/eval/harvest_sight_table.json}
 ROWS=${ROWS:-ppo_blind ppo_sees}
 policies=()
@@ -18,9 +16,7 @@ for row in $ROWS; do
     ppo_sees) sight=true ;;
     *) echo "ROWS: unknown row '$row'; choose from ppo_blind ppo_sees" >&2; exit 2 ;;
   esac
-  timeout -s INT -k 20 "$TRAIN_S" python -m mjx_harvest train harvest --algo ppo --total-env-steps 2048000 \
-    --eval-every 1 --override "observe_obstacles=$sight" --out "$RUNS/$row"
-  python -m mjx_harvest export "$RUNS/$row" || exit
+  bash "$(dirname "$0")/harvest_ppo_cut.sh" "$RUNS/$row" --override "observe_obstacles=$sight" || exit
   policies+=("$row=$RUNS/$row")
 done
 python -m mjx_harvest eval harvest --episodes 1000 --policy "${policies[@]}" --out "$TABLE"
