@@ -1,7 +1,9 @@
 """``point_reach``: a cheap pure-JAX task (no MJX) for testing learners on the CPU.
 
 A point in the plane moves with velocity ``action * max_speed`` [m/s] toward a random goal.
-Observation [4]: position (2) and goal (2) [m]; action [2] in [-1, 1]; reward per step
+Observation [4]: position (2) and goal (2) [m], with ``observe_distance=True`` a fifth, the
+distance to the goal [m] (a config that appends inputs, as harvest's ``observe_obstacles``
+does, for tests of warm starts across observation sizes); action [2] in [-1, 1]; reward per step
 ``-distance`` to the goal [m]; the episode lasts ``episode_steps`` steps (no early end).
 A good policy heads straight for the goal and stays there (``guide_action``): with the
 defaults its return is about -4, a random policy's about -50.
@@ -26,6 +28,7 @@ class PointReachConfig(TaskConfig):
     dt_s: float = 0.1
     max_speed: float = 1.0
     arena_m: float = 1.0
+    observe_distance: bool = False
 
     def check(self) -> None:
         require(self.episode_steps >= 1, "episode_steps", ">= 1", self.episode_steps)
@@ -48,7 +51,7 @@ class PointReachEnv(Env):
 
     @property
     def observation_size(self) -> int:
-        return 4
+        return 5 if self.config.observe_distance else 4
 
     @property
     def action_size(self) -> int:
@@ -66,8 +69,12 @@ class PointReachEnv(Env):
         goal = jax.random.uniform(k_goal, (2,), minval=-a, maxval=a)
         zero = jnp.zeros(())
         info = {"key": key, "goal": goal, "steps": jnp.zeros((), jnp.int32), "truncated": zero}
-        return State(data=position, obs=jnp.concatenate([position, goal]), reward=zero, done=zero,
+        return State(data=position, obs=self._observe(position, goal), reward=zero, done=zero,
                      metrics={"distance_m": jnp.linalg.norm(goal - position)}, info=info, params=params)
+
+    def _observe(self, position: jax.Array, goal: jax.Array) -> jax.Array:
+        distance = [jnp.linalg.norm(goal - position)[None]] if self.config.observe_distance else []
+        return jnp.concatenate([position, goal] + distance)
 
     def guide_action(self, state: State) -> jax.Array:
         """[2] straight for the goal, arriving within a step where it can."""
@@ -81,7 +88,7 @@ class PointReachEnv(Env):
         distance = jnp.linalg.norm(goal - position)
         steps = state.info["steps"] + 1
         truncated = (steps >= self.config.episode_steps).astype(jnp.float32)
-        return state.replace(data=position, obs=jnp.concatenate([position, goal]), reward=-distance,
+        return state.replace(data=position, obs=self._observe(position, goal), reward=-distance,
                              done=truncated, metrics={"distance_m": distance},
                              info={**state.info, "steps": steps, "truncated": truncated})
 
