@@ -87,8 +87,8 @@ def test_a_warm_run_trains_on_from_the_source(ppo_source, tmp_path):
     assert run.read_spec() == spec and run.read_spec().init_from == str(source.root)
 
 
-def drop_rows(leaf, at: int, extra: int):
-    return np.concatenate([leaf[:at], leaf[at + extra:]]) if leaf.ndim == 2 else leaf
+def is_first_kernel(path) -> bool:
+    return jax.tree_util.keystr(path).endswith("['Dense_0']['kernel']")
 
 
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
@@ -101,26 +101,24 @@ def test_a_run_that_observes_more_starts_acting_as_the_source(algo, ppo_source, 
     spec = dataclasses.replace(spec_of(algo, SMALL[algo], seeds=1, observe_distance=True), init_from=str(source.root))
     fresh = fresh_state(spec)
     warm = jax.tree.map(lambda x: x[0], trainer.warm_started(spec, fresh))
-    expected = best_seed_fields(source, source_spec)
-    env, _ = trainer.build_run(spec)
-    source_env, _ = trainer.build_run(source_spec)
-    obs = np.asarray(jax.random.normal(jax.random.PRNGKey(2), (9, 5)))
-    act = get_algorithm(algo).deterministic_policy(spec.algo_config, env, warm)
     seed = json.loads(source.summary.read_text())["best_seed"]
     source_state = jax.tree.map(lambda x: x[seed], latest_state(source, source_spec)[1])
-    source_act = get_algorithm(algo).deterministic_policy(source_spec.algo_config, source_env, source_state)
+    obs = np.asarray(jax.random.normal(jax.random.PRNGKey(2), (9, 5)))
+    act = get_algorithm(algo).deterministic_policy(spec.algo_config, trainer.build_run(spec)[0], warm)
+    source_act = get_algorithm(algo).deterministic_policy(source_spec.algo_config, trainer.build_run(source_spec)[0],
+                                                          source_state)
     np.testing.assert_allclose(act(obs), source_act(obs[:, :4]), rtol=1e-6, atol=1e-7)
     np.testing.assert_allclose(act(obs), act(obs * np.array([1, 1, 1, 1, -7.0])), rtol=1e-6, atol=1e-7)
     first_kernels = []
-    for name in set(expected) - {"obs_stats"}:
-        widened = jax.tree_util.tree_leaves_with_path(getattr(warm, name))
-        first_kernels += [leaf for path, leaf in widened if "Dense_0" in jax.tree_util.keystr(path) and leaf.ndim == 2]
-        assert_tree_equal(jax.tree.map(lambda x: drop_rows(np.asarray(x), 4, 1)
-                                       if x.ndim == 2 and x.shape[0] in (5, 5 + env.action_size) else x,
-                                       getattr(warm, name)), expected[name])
+    for name in set(get_algorithm(algo).learned_fields) - {"obs_stats"}:
+        widened = getattr(warm, name)
+        first_kernels += [leaf for path, leaf in jax.tree_util.tree_leaves_with_path(widened) if is_first_kernel(path)]
+        without_new_rows = jax.tree_util.tree_map_with_path(
+            lambda path, x: np.delete(np.asarray(x), 4, axis=0) if is_first_kernel(path) else x, widened)
+        assert_tree_equal(without_new_rows, getattr(source_state, name))
     assert len(first_kernels) == (2 if algo == "ppo" else 5)  # policy and value; actor and twin (target) critics
     assert all(np.all(np.asarray(kernel)[4] == 0) for kernel in first_kernels)
-    stats, source_stats = warm.obs_stats, expected["obs_stats"]
+    stats, source_stats = warm.obs_stats, source_state.obs_stats
     distance = np.asarray(fresh.env_state.obs)[..., 4].ravel()
     assert distance.var() > 0
     np.testing.assert_array_equal(stats.mean[:4], source_stats.mean)
