@@ -159,6 +159,14 @@ class HarvestEnv(MjxEnv):
         return 3 * NUM_JOINTS + 2 + fruit + seen
 
     @property
+    def observation_sets(self) -> tuple[tuple[int, int, int], ...]:
+        """With ``observe_obstacles``: the branches and leaves, the observation's last numbers."""
+        if not self.config.observe_obstacles:
+            return ()
+        count = len(self.obstacle_bodies)
+        return ((self.observation_size - OBSTACLE_FEATURES * count, count, OBSTACLE_FEATURES),)
+
+    @property
     def action_size(self) -> int:
         return 3 + NUM_JOINTS if self.config.null_space else 3
 

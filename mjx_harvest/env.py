@@ -76,6 +76,13 @@ class Env(abc.ABC):
         """Number of agents; 1 means no agent axis."""
         return 1
 
+    @property
+    def observation_sets(self) -> tuple[tuple[int, int, int], ...]:
+        """``(offset, count, size)`` for each set of like items in the observation: ``count``
+        items of ``size`` numbers one after another from ``offset``, in no order that
+        matters (what a learner's set encoder pools over). None by default."""
+        return ()
+
     def guide_action(self, state: State) -> jax.Array:
         """[act] in [-1, 1]: the task's scripted controller's action for one (unbatched)
         ``state``, which an off-policy learner's guided envs follow (SAC's ``guide_envs``).

@@ -44,6 +44,10 @@ class Wrapper(Env):
         return self.env.num_agents
 
     @property
+    def observation_sets(self) -> tuple[tuple[int, int, int], ...]:
+        return self.env.observation_sets
+
+    @property
     def episode_length(self) -> int:
         return self.env.episode_length
 

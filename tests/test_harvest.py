@@ -56,7 +56,7 @@ def test_the_guide_is_the_osc_baseline(harvest_env, harvest_fns):
 def test_observed_fruit_and_obstacles_match_c_mujoco(harvest_env):
     """With ``observe_fruit`` and ``observe_obstacles`` the observation goes on with the tool
     point's vector to the fruit, then each branch's and leaf's centre relative to the fruit and
-    its x and z axes, as C MuJoCo's kinematics place them."""
+    its x and z axes, as C MuJoCo's kinematics place them; ``observation_sets`` names them."""
     c = harvest_env.config
     env = mjx_harvest.make("harvest", observe_fruit=True, observe_obstacles=True, control_dt_s=c.control_dt_s,
                            episode_s=c.episode_s)
@@ -71,6 +71,8 @@ def test_observed_fruit_and_obstacles_match_c_mujoco(harvest_env):
     assert np.linalg.norm(to_fruit) > 0.1
     np.testing.assert_allclose(state.obs[23:26], to_fruit, atol=1e-5)
     np.testing.assert_allclose(state.obs[21], np.linalg.norm(to_fruit), rtol=1e-5)
+    assert env.observation_sets == ((26, n, 9),)
+    assert harvest_env.observation_sets == ()
     seen = np.asarray(state.obs[26:]).reshape(n, 9)
     for row, body in zip(seen, env.obstacle_bodies):
         rot = d.xmat[body].reshape(3, 3)

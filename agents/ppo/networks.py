@@ -19,32 +19,39 @@ from flax import struct
 
 from mjx_harvest.agents.mlp import MLP
 from mjx_harvest.agents.running_stats import RunningStats, normalize
+from mjx_harvest.agents.set_encoder import ObservationSets, encode_sets
 
 LOG_2PI = math.log(2.0 * math.pi)
 
 
 class GaussianPolicy(nn.Module):
-    """obs [..., obs] -> (mean [..., act], log_std [act]); log_std is state-independent."""
+    """obs [..., obs] -> (mean [..., act], log_std [act]); log_std is state-independent.
+    With ``sets``, the observation's sets are encoded first (``set_encoder.SetTorso``)."""
 
     hidden: Sequence[int]
     action_size: int
     init_log_std: float = 0.0
+    sets: ObservationSets = ()
+    set_width: int = 0
 
     @nn.compact
     def __call__(self, obs: jax.Array) -> tuple[jax.Array, jax.Array]:
-        mean = MLP(self.hidden, self.action_size, final_scale=0.01)(obs)
+        x = encode_sets(obs, self.sets, self.set_width)
+        mean = MLP(self.hidden, self.action_size, final_scale=0.01)(x)
         log_std = self.param("log_std", nn.initializers.constant(self.init_log_std), (self.action_size,))
         return mean, log_std
 
 
 class ValueNetwork(nn.Module):
-    """obs [..., obs] -> value [...]."""
+    """obs [..., obs] -> value [...], with its own set encoder where ``sets`` is given."""
 
     hidden: Sequence[int]
+    sets: ObservationSets = ()
+    set_width: int = 0
 
     @nn.compact
     def __call__(self, obs: jax.Array) -> jax.Array:
-        return MLP(self.hidden, 1)(obs)[..., 0]
+        return MLP(self.hidden, 1)(encode_sets(obs, self.sets, self.set_width))[..., 0]
 
 
 @struct.dataclass
@@ -80,13 +87,16 @@ class PPONetworks:
 
 
 def make_ppo_networks(
-    obs_size: int, action_size: int, hidden: Sequence[int] = (256, 256), init_log_std: float = 0.0
+    obs_size: int, action_size: int, hidden: Sequence[int] = (256, 256), init_log_std: float = 0.0,
+    sets: ObservationSets = (), set_width: int = 0,
 ) -> PPONetworks:
-    """Policy and value MLPs of ``hidden`` widths for ``obs_size`` inputs, ``action_size`` actions."""
+    """Policy and value MLPs of ``hidden`` widths for ``obs_size`` inputs, ``action_size``
+    actions; with ``sets`` (``Env.observation_sets``) each first encodes them with items
+    of ``set_width`` features."""
     hidden = tuple(int(width) for width in hidden)
     return PPONetworks(
-        policy=GaussianPolicy(hidden, action_size, init_log_std),
-        value=ValueNetwork(hidden),
+        policy=GaussianPolicy(hidden, action_size, init_log_std, sets, set_width),
+        value=ValueNetwork(hidden, sets, set_width),
         obs_size=obs_size,
         action_size=action_size,
     )

@@ -63,6 +63,10 @@ class PPOConfig(TaskConfig):
     normalize_obs: bool = True
     hidden: tuple[int, ...] = (64, 64)  # widths of both the policy's and the value's hidden layers
     init_log_std: float = 0.0
+    # beyond the papers: > 0 encodes each set of like items in the observation (harvest's
+    # branches and leaves with observe_obstacles) with a shared per-item MLP of this width,
+    # max- and mean-pooled (agents/set_encoder.py); 0: one MLP on the flat observation
+    set_width: int = 0
     eval_episodes: int = 16
     chunk_train_steps: int = 50  # train steps per chunk: progress and checkpoint interval
 
@@ -90,6 +94,7 @@ class PPOConfig(TaskConfig):
         require(self.entropy_coef >= 0, "entropy_coef", ">= 0", self.entropy_coef)
         ok = all(isinstance(w, int) and not isinstance(w, bool) and w >= 1 for w in self.hidden)
         require(ok and len(self.hidden) >= 1, "hidden", "a tuple of ints >= 1", self.hidden)
+        require(self.set_width >= 0, "set_width", ">= 0 (0: no set encoder)", self.set_width)
         require(
             self.batch_size % self.num_minibatches == 0,
             "num_minibatches",
@@ -152,10 +157,17 @@ class Transition:
 
 
 def make_networks(config: PPOConfig, env: Env) -> PPONetworks:
-    """PPO networks for ``env``'s sizes and ``config.hidden``."""
+    """PPO networks for ``env``'s sizes, ``config.hidden`` and, where ``config.set_width``
+    > 0, a set encoder for ``env.observation_sets``."""
     if env.num_agents != 1:
         raise ValueError(f"PPO here is single-agent; the env has num_agents={env.num_agents}")
-    return make_ppo_networks(env.observation_size, env.action_size, config.hidden, config.init_log_std)
+    if config.set_width and not env.observation_sets:
+        raise ValueError(f"set_width={config.set_width} encodes the sets of items in the observation, and this "
+                         "env's observation has none: set set_width=0, or observe them (harvest: "
+                         "--override observe_obstacles=true)")
+    sets = env.observation_sets if config.set_width else ()
+    return make_ppo_networks(env.observation_size, env.action_size, config.hidden, config.init_log_std,
+                             sets, config.set_width)
 
 
 def make_optimizer(config: PPOConfig) -> optax.GradientTransformation:

@@ -1,0 +1,67 @@
+"""The deep-sets torso against numpy, and its place in PPO's networks."""
+
+import jax
+import numpy as np
+import pytest
+
+import mjx_harvest
+from mjx_harvest.agents import ppo
+from mjx_harvest.agents.ppo.train import PPOConfig, make_networks
+from mjx_harvest.agents.set_encoder import SetTorso, set_columns
+
+SETS = ((2, 3, 4),)  # 3 items of 4 numbers at columns 2..13 of 15
+OBS = 15
+WIDTH = 5
+
+
+def _numpy_torso(params, obs):
+    """What SetTorso should compute, by hand: silu Dense, then Dense, per item; max, mean."""
+    mlp = params["params"]["MLP_0"]
+    w0, b0 = (np.asarray(mlp["Dense_0"][k]) for k in ("kernel", "bias"))
+    w1, b1 = (np.asarray(mlp["Dense_1"][k]) for k in ("kernel", "bias"))
+    items = obs[..., 2:14].reshape(*obs.shape[:-1], 3, 4)
+    h = items @ w0 + b0
+    encoded = (h / (1 + np.exp(-h))) @ w1 + b1
+    rest = np.concatenate([obs[..., :2], obs[..., 14:]], axis=-1)
+    return np.concatenate([rest, encoded.max(axis=-2), encoded.mean(axis=-2)], axis=-1)
+
+
+def test_set_torso_matches_numpy_and_ignores_the_items_order():
+    torso = SetTorso(SETS, WIDTH)
+    obs = np.asarray(jax.random.normal(jax.random.PRNGKey(0), (6, OBS)))
+    params = torso.init(jax.random.PRNGKey(1), obs)
+    out = np.asarray(torso.apply(params, obs))
+    assert out.shape == (6, OBS - 12 + 2 * WIDTH)
+    np.testing.assert_allclose(out, _numpy_torso(params, obs), rtol=1e-5, atol=1e-6)
+    items = obs[:, 2:14].reshape(6, 3, 4)
+    swapped = obs.copy()
+    swapped[:, 2:14] = items[:, [2, 0, 1]].reshape(6, 12)
+    np.testing.assert_allclose(torso.apply(params, swapped), out, rtol=1e-6, atol=1e-6)
+    assert not np.allclose(out[:, 3:], np.asarray(torso.apply(params, obs + 1.0))[:, 3:])
+
+
+def test_sets_that_do_not_fit_the_observation_are_refused():
+    rest, items = set_columns(OBS, SETS)
+    np.testing.assert_array_equal(rest, [0, 1, 14])
+    np.testing.assert_array_equal(items[0][1], [6, 7, 8, 9])
+    for sets in (((4, 3, 4),), ((0, 2, 2), (3, 1, 2))):  # past the end; overlapping at column 3
+        with pytest.raises(ValueError, match="does not fit"):
+            set_columns(OBS, sets)
+
+
+def test_ppo_with_set_width_needs_an_env_with_sets():
+    env = mjx_harvest.make("point_reach")
+    with pytest.raises(ValueError, match="set_width=8.*observe_obstacles=true"):
+        make_networks(PPOConfig(set_width=8), env)
+    with pytest.raises(ValueError, match="set_width"):
+        PPOConfig(set_width=-1)
+
+
+def test_ppo_networks_encode_the_sets_they_are_given():
+    networks = ppo.make_ppo_networks(OBS, 2, (8,), sets=SETS, set_width=WIDTH)
+    params = networks.init(jax.random.PRNGKey(0))
+    assert set(params.policy["params"]) == {"SetTorso_0", "MLP_0", "log_std"}
+    assert set(params.value["params"]) == {"SetTorso_0", "MLP_0"}
+    assert params.policy["params"]["MLP_0"]["Dense_0"]["kernel"].shape == (3 + 2 * WIDTH, 8)
+    plain = ppo.make_ppo_networks(OBS, 2, (8,)).init(jax.random.PRNGKey(0))
+    assert set(plain.policy["params"]) == {"MLP_0", "log_std"}
