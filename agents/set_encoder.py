@@ -54,6 +54,17 @@ class SetTorso(nn.Module):
         return jnp.concatenate(parts, axis=-1)
 
 
+def sets_to_encode(set_width: int, env_sets: ObservationSets) -> ObservationSets:
+    """The sets a learner with ``set_width`` encodes: ``env_sets`` (``Env.observation_sets``)
+    where ``set_width`` > 0, none where it is 0. Raises ValueError where ``set_width`` asks
+    for a set encoder and the env's observation has no sets."""
+    if set_width and not env_sets:
+        raise ValueError(f"set_width={set_width} encodes the sets of items in the observation, and this env's "
+                         "observation has none: set set_width=0, or observe them (harvest: "
+                         "--override observe_obstacles=true)")
+    return env_sets if set_width else ()
+
+
 def encode_sets(obs: jax.Array, sets: ObservationSets, width: int) -> jax.Array:
     """``SetTorso(sets, width)(obs)`` inside a compact module, ``obs`` itself where ``sets``
     is empty (so that a network without sets keeps its plain parameter tree)."""

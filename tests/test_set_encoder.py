@@ -7,6 +7,8 @@ import pytest
 import mjx_harvest
 from mjx_harvest.agents import ppo
 from mjx_harvest.agents.ppo.train import PPOConfig, make_networks
+from mjx_harvest.agents.sac.networks import make_sac_networks
+from mjx_harvest.agents.sac.train import SACConfig, make_setup
 from mjx_harvest.agents.set_encoder import SetTorso, set_columns
 
 SETS = ((2, 3, 4),)  # 3 items of 4 numbers at columns 2..13 of 15
@@ -49,12 +51,17 @@ def test_sets_that_do_not_fit_the_observation_are_refused():
             set_columns(OBS, sets)
 
 
-def test_ppo_with_set_width_needs_an_env_with_sets():
-    env = mjx_harvest.make("point_reach")
+@pytest.mark.parametrize("build", [lambda env: make_networks(PPOConfig(set_width=8), env),
+                                   lambda env: make_setup(SACConfig(set_width=8), env)], ids=["ppo", "sac"])
+def test_set_width_needs_an_env_with_sets(build):
     with pytest.raises(ValueError, match="set_width=8.*observe_obstacles=true"):
-        make_networks(PPOConfig(set_width=8), env)
+        build(mjx_harvest.make("point_reach"))
+
+
+@pytest.mark.parametrize("config", [PPOConfig, SACConfig])
+def test_a_negative_set_width_is_refused(config):
     with pytest.raises(ValueError, match="set_width"):
-        PPOConfig(set_width=-1)
+        config(set_width=-1).check()
 
 
 def test_ppo_networks_encode_the_sets_they_are_given():
@@ -65,3 +72,13 @@ def test_ppo_networks_encode_the_sets_they_are_given():
     assert params.policy["params"]["MLP_0"]["Dense_0"]["kernel"].shape == (3 + 2 * WIDTH, 8)
     plain = ppo.make_ppo_networks(OBS, 2, (8,)).init(jax.random.PRNGKey(0))
     assert set(plain.policy["params"]) == {"MLP_0", "log_std"}
+
+
+def test_sac_networks_encode_the_sets_in_the_actor_and_each_critic():
+    networks = make_sac_networks(OBS, 2, (8,), sets=SETS, set_width=WIDTH)
+    actor, critic = networks.init(jax.random.PRNGKey(0))
+    assert set(actor["params"]) == {"SetTorso_0", "MLP_0"}
+    assert set(critic["params"]) == {"SetTorso_0", "MLP_0", "SetTorso_1", "MLP_1"}
+    assert critic["params"]["MLP_1"]["Dense_0"]["kernel"].shape == (3 + 2 * WIDTH + 2, 8)
+    _, plain_critic = make_sac_networks(OBS, 2, (8,)).init(jax.random.PRNGKey(0))
+    assert set(plain_critic["params"]) == {"MLP_0", "MLP_1"}

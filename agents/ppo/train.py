@@ -37,6 +37,7 @@ from mjx_harvest.agents.ppo.networks import (
 )
 from mjx_harvest.agents import chunks
 from mjx_harvest.agents.running_stats import RunningStats, init_stats, normalize, update_stats
+from mjx_harvest.agents.set_encoder import sets_to_encode
 from mjx_harvest.config import TaskConfig, require
 from mjx_harvest.env import Env, State
 from mjx_harvest.wrappers import training_env
@@ -161,11 +162,7 @@ def make_networks(config: PPOConfig, env: Env) -> PPONetworks:
     > 0, a set encoder for ``env.observation_sets``."""
     if env.num_agents != 1:
         raise ValueError(f"PPO here is single-agent; the env has num_agents={env.num_agents}")
-    if config.set_width and not env.observation_sets:
-        raise ValueError(f"set_width={config.set_width} encodes the sets of items in the observation, and this "
-                         "env's observation has none: set set_width=0, or observe them (harvest: "
-                         "--override observe_obstacles=true)")
-    sets = env.observation_sets if config.set_width else ()
+    sets = sets_to_encode(config.set_width, env.observation_sets)
     return make_ppo_networks(env.observation_size, env.action_size, config.hidden, config.init_log_std,
                              sets, config.set_width)
 

@@ -24,6 +24,7 @@ import jax.numpy as jnp
 
 from mjx_harvest.agents.mlp import MLP
 from mjx_harvest.agents.running_stats import RunningStats, normalize
+from mjx_harvest.agents.set_encoder import ObservationSets, encode_sets
 
 # Bounds of the actor's log standard deviation (a smooth squash keeps gradients everywhere).
 LOG_STD_MIN = -5.0
@@ -34,16 +35,20 @@ Params = Any
 
 
 class TanhGaussianActor(nn.Module):
-    """obs [..., obs] -> (mean [..., act], log_std [..., act]) of the Gaussian before tanh."""
+    """obs [..., obs] -> (mean [..., act], log_std [..., act]) of the Gaussian before tanh.
+    With ``sets``, the observation's sets are encoded first (``set_encoder.SetTorso``)."""
 
     hidden: Sequence[int]
     action_size: int
     activation: str = "relu"
     init_log_std: float = INIT_LOG_STD  # the log std of the untrained actor, in (LOG_STD_MIN, LOG_STD_MAX)
+    sets: ObservationSets = ()
+    set_width: int = 0
 
     @nn.compact
     def __call__(self, obs: jax.Array) -> tuple[jax.Array, jax.Array]:
-        out = MLP(self.hidden, 2 * self.action_size, self.activation, final_scale=0.01)(obs)
+        x = encode_sets(obs, self.sets, self.set_width)
+        out = MLP(self.hidden, 2 * self.action_size, self.activation, final_scale=0.01)(x)
         mean, raw_log_std = jnp.split(out, 2, axis=-1)
         half_range = 0.5 * (LOG_STD_MAX - LOG_STD_MIN)
         offset = math.atanh((self.init_log_std - LOG_STD_MIN) / half_range - 1.0)  # raw output ~0 at init
@@ -52,17 +57,21 @@ class TanhGaussianActor(nn.Module):
 
 
 class TwinQ(nn.Module):
-    """(obs [..., obs], action [..., act]) -> [..., 2]: two independent Q networks."""
+    """(obs [..., obs], action [..., act]) -> [..., 2]: two independent Q networks, each
+    with its own set encoder of the observation where ``sets`` is given."""
 
     hidden: Sequence[int]
     activation: str = "relu"
+    sets: ObservationSets = ()
+    set_width: int = 0
 
     @nn.compact
     def __call__(self, obs: jax.Array, action: jax.Array) -> jax.Array:
-        x = jnp.concatenate([obs, action], axis=-1)
-        q1 = MLP(self.hidden, 1, self.activation)(x)
-        q2 = MLP(self.hidden, 1, self.activation)(x)
-        return jnp.concatenate([q1, q2], axis=-1)
+        qs = []
+        for _ in range(2):
+            x = jnp.concatenate([encode_sets(obs, self.sets, self.set_width), action], axis=-1)
+            qs.append(MLP(self.hidden, 1, self.activation)(x))
+        return jnp.concatenate(qs, axis=-1)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -107,12 +116,13 @@ def sample_tanh_gaussian(
 
 def make_sac_networks(
     obs_size: int, action_size: int, hidden: Sequence[int] = (256, 256), activation: str = "relu",
-    init_log_std: float = INIT_LOG_STD,
+    init_log_std: float = INIT_LOG_STD, sets: ObservationSets = (), set_width: int = 0,
 ) -> SACNetworks:
     """The actor and twin critics, each an MLP of ``hidden`` sizes; the untrained actor's
-    Gaussian has a log standard deviation of about ``init_log_std``."""
-    actor = TanhGaussianActor(tuple(hidden), action_size, activation, init_log_std)
-    critic = TwinQ(tuple(hidden), activation)
+    Gaussian has a log standard deviation of about ``init_log_std``. With ``sets``
+    (``Env.observation_sets``) each first encodes them with items of ``set_width`` features."""
+    actor = TanhGaussianActor(tuple(hidden), action_size, activation, init_log_std, sets, set_width)
+    critic = TwinQ(tuple(hidden), activation, sets, set_width)
 
     def init(key: jax.Array) -> tuple[Params, Params]:
         actor_key, critic_key = jax.random.split(key)

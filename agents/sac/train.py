@@ -46,6 +46,7 @@ from mjx_harvest.agents.sac.losses import Transition, actor_loss, alpha_loss, cr
 from mjx_harvest.agents.sac.n_step import sample_n_step
 from mjx_harvest.agents.sac.networks import (
     INIT_LOG_STD, LOG_STD_MAX, LOG_STD_MIN, Params, SACNetworks, make_inference_fn, make_sac_networks)
+from mjx_harvest.agents.set_encoder import sets_to_encode
 from mjx_harvest.config import TaskConfig, require
 from mjx_harvest.env import Env, State
 from mjx_harvest.wrappers import training_env
@@ -83,6 +84,7 @@ class SACConfig(TaskConfig):
     noise_correlation: float = 0.0  # AR(1) coefficient of each env's exploration noise from step to step; 0: white
     hidden: tuple[int, ...] = (256, 256)  # actor and critic hidden layer sizes
     init_log_std: float = INIT_LOG_STD  # the untrained actor's log std (-1.5: 0.22 in pre-tanh units)
+    set_width: int = 0  # beyond the papers: > 0 encodes the observation's sets of items (agents/set_encoder.py)
     normalize_obs: bool = True  # running mean / std of observations
     reward_scale: float = 1.0  # rewards are multiplied by this in the critic target
     eval_episodes: int = 16  # deterministic-policy episodes evaluated at the end of make_train
@@ -144,6 +146,7 @@ class SACConfig(TaskConfig):
                 f"in ({LOG_STD_MIN}, {LOG_STD_MAX})", self.init_log_std)
         require(len(self.hidden) >= 1 and all(isinstance(h, int) and h >= 1 for h in self.hidden),
                 "hidden", "a non-empty sequence of ints >= 1", self.hidden)
+        require(self.set_width >= 0, "set_width", ">= 0 (0: no set encoder)", self.set_width)
 
 
 @struct.dataclass
@@ -187,9 +190,11 @@ class SACSetup:
 
 
 def _networks(config: SACConfig, env: Env) -> SACNetworks:
-    """The actor and critics ``config`` describes, for ``env``'s observation and action sizes."""
+    """The actor and critics ``config`` describes, for ``env``'s observation and action sizes
+    and, where ``config.set_width`` > 0, its observation's sets."""
+    sets = sets_to_encode(config.set_width, env.observation_sets)
     return make_sac_networks(env.observation_size, env.action_size, config.hidden,
-                             init_log_std=config.init_log_std)
+                             init_log_std=config.init_log_std, sets=sets, set_width=config.set_width)
 
 
 def make_setup(config: SACConfig, env: Env) -> SACSetup:
