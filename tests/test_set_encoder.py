@@ -6,10 +6,13 @@ import pytest
 
 import mjx_harvest
 from mjx_harvest.agents import ppo
+from mjx_harvest.agents.ppo.networks import PolicyParams
 from mjx_harvest.agents.ppo.train import PPOConfig, make_networks
+from mjx_harvest.agents.running_stats import init_stats
 from mjx_harvest.agents.sac.networks import make_sac_networks
 from mjx_harvest.agents.sac.train import SACConfig, make_setup
 from mjx_harvest.agents.set_encoder import SetTorso, set_columns
+from mjx_harvest.export import export_policy
 
 SETS = ((2, 3, 4),)  # 3 items of 4 numbers at columns 2..13 of 15
 OBS = 15
@@ -82,3 +85,19 @@ def test_sac_networks_encode_the_sets_in_the_actor_and_each_critic():
     assert critic["params"]["MLP_1"]["Dense_0"]["kernel"].shape == (3 + 2 * WIDTH + 2, 8)
     _, plain_critic = make_sac_networks(OBS, 2, (8,)).init(jax.random.PRNGKey(0))
     assert set(plain_critic["params"]) == {"MLP_0", "MLP_1"}
+
+
+def test_an_exported_set_encoded_policy_acts_as_the_original(tmp_path):
+    """The torso's column selection exports with a symbolic batch size."""
+    networks = ppo.make_ppo_networks(OBS, 2, (8,), sets=SETS, set_width=WIDTH)
+    params = PolicyParams(obs_stats=init_stats(OBS), policy=networks.init(jax.random.PRNGKey(0)).policy)
+    act = ppo.make_inference_fn(networks)
+
+    def deterministic(obs):
+        return act(params, obs, jax.random.PRNGKey(0), True)
+
+    export_policy(deterministic, OBS, tmp_path / "policy.jaxexport", {"task": "test"})
+    loaded = mjx_harvest.load_policy(tmp_path / "policy.jaxexport")
+    for batch in (1, 5):
+        obs = jax.random.normal(jax.random.PRNGKey(batch), (batch, OBS))
+        np.testing.assert_allclose(loaded(obs), deterministic(obs), rtol=1e-5, atol=1e-6)
