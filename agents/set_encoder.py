@@ -15,8 +15,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from mjx_harvest.agents.mlp import MLP
-
-ObservationSets = tuple[tuple[int, int, int], ...]
+from mjx_harvest.env import ObservationSets
 
 
 def set_columns(obs_size: int, sets: ObservationSets) -> tuple[np.ndarray, list[np.ndarray]]:

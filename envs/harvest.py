@@ -53,7 +53,7 @@ from mujoco import mjx
 from mjx_harvest.envs import harvest_scene as scene
 from mjx_harvest import control, registry
 from mjx_harvest.config import TaskConfig, require, traced_defaults
-from mjx_harvest.env import State
+from mjx_harvest.env import ObservationSets, State
 from mjx_harvest.mjx_env import MjxEnv
 
 # FR3 "ready" posture (rad), hand pointing down in front of the base.
@@ -159,7 +159,7 @@ class HarvestEnv(MjxEnv):
         return 3 * NUM_JOINTS + 2 + fruit + seen
 
     @property
-    def observation_sets(self) -> tuple[tuple[int, int, int], ...]:
+    def observation_sets(self) -> ObservationSets:
         """With ``observe_obstacles``: the branches and leaves, the observation's last numbers."""
         if not self.config.observe_obstacles:
             return ()

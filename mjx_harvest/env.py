@@ -18,6 +18,9 @@ from typing import Any
 import jax
 from flax import struct
 
+# (offset, count, size) per set of like items in an observation (Env.observation_sets)
+ObservationSets = tuple[tuple[int, int, int], ...]
+
 
 @struct.dataclass
 class State:
@@ -77,10 +80,10 @@ class Env(abc.ABC):
         return 1
 
     @property
-    def observation_sets(self) -> tuple[tuple[int, int, int], ...]:
+    def observation_sets(self) -> ObservationSets:
         """``(offset, count, size)`` for each set of like items in the observation: ``count``
         items of ``size`` numbers one after another from ``offset``, in no order that
-        matters (what a learner's set encoder pools over). None by default."""
+        matters (what a learner's set encoder pools over). No sets by default."""
         return ()
 
     def guide_action(self, state: State) -> jax.Array:

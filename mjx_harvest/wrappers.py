@@ -9,7 +9,7 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 
-from mjx_harvest.env import Env, State
+from mjx_harvest.env import Env, ObservationSets, State
 
 
 class Wrapper(Env):
@@ -44,7 +44,7 @@ class Wrapper(Env):
         return self.env.num_agents
 
     @property
-    def observation_sets(self) -> tuple[tuple[int, int, int], ...]:
+    def observation_sets(self) -> ObservationSets:
         return self.env.observation_sets
 
     @property

@@ -1,4 +1,4 @@
-"""The deep-sets torso against numpy, and its place in PPO's networks."""
+"""The deep-sets torso against numpy, and its place in PPO's and SAC's networks."""
 
 import jax
 import numpy as np

@@ -19,7 +19,8 @@ from flax import struct
 
 from mjx_harvest.agents.mlp import MLP
 from mjx_harvest.agents.running_stats import RunningStats, normalize
-from mjx_harvest.agents.set_encoder import ObservationSets, encode_sets
+from mjx_harvest.agents.set_encoder import encode_sets
+from mjx_harvest.env import ObservationSets
 
 LOG_2PI = math.log(2.0 * math.pi)
 

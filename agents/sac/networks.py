@@ -24,7 +24,8 @@ import jax.numpy as jnp
 
 from mjx_harvest.agents.mlp import MLP
 from mjx_harvest.agents.running_stats import RunningStats, normalize
-from mjx_harvest.agents.set_encoder import ObservationSets, encode_sets
+from mjx_harvest.agents.set_encoder import encode_sets
+from mjx_harvest.env import ObservationSets
 
 # Bounds of the actor's log standard deviation (a smooth squash keeps gradients everywhere).
 LOG_STD_MIN = -5.0
