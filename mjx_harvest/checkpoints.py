@@ -38,10 +38,19 @@ def _rebuild(like: Any, stored: dict[str, Any]) -> Any:
 
 
 def save(mgr: ocp.CheckpointManager, chunks_done: int, state: Any, progress: dict) -> None:
-    """Saves ``state`` and the JSON ``progress`` as checkpoint ``chunks_done`` (blocking)."""
+    """Saves ``state`` and the JSON ``progress`` as checkpoint ``chunks_done`` (blocking).
+
+    An interrupt (Ctrl-C, or ``timeout -s INT`` cutting a run) that arrives while orbax
+    finishes the save in its background thread waits for it to land before it propagates,
+    so a cut run keeps the checkpoint it was writing (about a second); a second interrupt
+    abandons it."""
     mgr.save(chunks_done, args=ocp.args.Composite(state=ocp.args.StandardSave(_stored_leaves(state)),
                                                   progress=ocp.args.JsonSave(progress)))
-    mgr.wait_until_finished()
+    try:
+        mgr.wait_until_finished()
+    except KeyboardInterrupt:
+        mgr.wait_until_finished()
+        raise
 
 
 def restore_latest(mgr: ocp.CheckpointManager, like: Any) -> tuple[int, Any, dict]:

@@ -157,6 +157,34 @@ def test_corrupt_checkpoint_is_an_error(tmp_path):
         trainer.train_run(run, resume=True)
 
 
+def test_an_interrupt_during_a_save_lets_it_land(tmp_path):
+    """A Ctrl-C (or ``timeout -s INT``) that arrives while orbax finishes a checkpoint in its
+    background thread still propagates, after the checkpoint is complete and restorable."""
+    state = {"w": jax.numpy.arange(6.0).reshape(2, 3), "step": jax.numpy.asarray(7)}
+    mgr = checkpoints.manager(tmp_path / "checkpoints")
+    wait = mgr.wait_until_finished
+    waits = []
+
+    def interrupted_wait():
+        waits.append(mgr.is_saving_in_progress())
+        if len(waits) == 1:
+            raise KeyboardInterrupt
+        wait()
+
+    mgr.wait_until_finished = interrupted_wait
+    with pytest.raises(KeyboardInterrupt):
+        checkpoints.save(mgr, 3, state, {"wall_clock_s": 1.5})
+    assert waits[0], "the interrupt should arrive while the save is in flight"
+    assert not mgr.is_saving_in_progress()
+    mgr.close()
+    fresh = checkpoints.manager(tmp_path / "checkpoints")
+    step, restored, progress = checkpoints.restore_latest(fresh, state)
+    fresh.close()
+    assert step == 3 and progress == {"wall_clock_s": 1.5}
+    np.testing.assert_array_equal(restored["w"], state["w"])
+    assert int(restored["step"]) == 7
+
+
 def test_a_new_run_does_not_overwrite_an_old_one(tmp_path, monkeypatch):
     """The refusal comes before the new run writes its config or compiles anything."""
     run = RunDir(tmp_path)
