@@ -4,8 +4,10 @@
 # and batch 128, the actor pulled toward pd_clear's action at the states it visits
 # (bc_target=guide bc_weight=300, n_step=25), cut at TRAIN_S seconds of wall clock (the
 # issue's 5 minutes by default, compilation included), then evaluated over EPISODES
-# episodes as row sac_kickstart of TABLE. A cut run keeps its last chunk's checkpoint;
-# export writes its policy. A CPU smoke run: PRESET=cpu TRAIN_S=240 EPISODES=4.
+# episodes in TABLE: row sac_kickstart plays the policy of the chunk whose own 256-episode
+# evaluation (other layouts than the table's) scored highest, policy_best.jaxexport, and
+# row sac_kickstart_last the last checkpoint's. A cut run keeps its last chunk's
+# checkpoint; export writes its policy. A CPU smoke run: PRESET=cpu TRAIN_S=240 EPISODES=4.
 set -uo pipefail
 PRESET=${PRESET:-gpu}
 RUNS=${RUNS:-runs}
@@ -17,4 +19,5 @@ timeout -s INT -k 20 "$TRAIN_S" python -m mjx_harvest train ball_balance --algo 
   batch_size=128 --out "$RUNS/ball_balance_sac_kickstart"
 python -m mjx_harvest export "$RUNS/ball_balance_sac_kickstart" || exit
 python -m mjx_harvest eval ball_balance --episodes "$EPISODES" \
-  --policy "sac_kickstart=$RUNS/ball_balance_sac_kickstart" --out "$TABLE"
+  --policy "sac_kickstart=$RUNS/ball_balance_sac_kickstart/policy_best.jaxexport" \
+  "sac_kickstart_last=$RUNS/ball_balance_sac_kickstart" --out "$TABLE"

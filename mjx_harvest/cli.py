@@ -8,6 +8,7 @@
 """
 
 import dataclasses
+import json
 import sys
 import time
 from pathlib import Path
@@ -214,6 +215,10 @@ def train(
     returns = ", ".join("-" if r is None else f"{r:.3f}" for r in summary["eval_return"])
     console.print(f"done in {summary['wall_clock_s']:.0f} s; evaluation return per seed: {returns}; "
                   f"exported seed {summary['best_seed']} to {run_dir.policy}; curves in {run_dir.curves}")
+    if run_dir.best_policy_info.exists():  # absent only where every evaluation was NaN
+        best = json.loads(run_dir.best_policy_info.read_text())
+        console.print(f"the best evaluation (chunk {best['chunk'] + 1}, seed {best['seed']}, eval_score "
+                      f"{best['evaluation']['eval_score']:.3f}) is exported to {run_dir.best_policy}")
 
 
 def _new_spec(task, algo, seeds, seed, num_envs, total_env_steps, config, override, preset, init_from) -> RunSpec:

@@ -4,6 +4,7 @@ exported policy files, each optionally named for the results table as ``NAME=WHA
     --policy osc gravity                    baselines (harvest: osc, gravity; ball_balance: pd, pd_clear)
     --policy osc_rl=runs/harvest_sac        a run directory (its policy.jaxexport)
     --policy runs/harvest_sac/policy.jaxexport
+    --policy best=runs/harvest_sac/policy_best.jaxexport   the run's best-evaluated chunk
 """
 
 from pathlib import Path
@@ -46,8 +47,9 @@ def _artifact(task: str, name: str, path: Path) -> EvalPolicy:
     if info["task"] != task:
         raise ValueError(f"the policy at {path} was trained on {info['task']!r}, not {task!r}")
     act = load_policy(artifact)
+    training = run.training() if run else info.get("training")  # a best-evaluated policy's own
     return EvalPolicy(name or info.get("run_dir", artifact.stem), lambda state: act(state.obs), {},
-                      info["task_config"], run.training() if run else None)
+                      info["task_config"], training)
 
 
 def resolve(task: str, text: str, env) -> EvalPolicy:

@@ -7,6 +7,9 @@
     RUN_DIR/curves.png         learning curves
     RUN_DIR/policy.jaxexport   the exported deterministic policy (``export``)
     RUN_DIR/policy.json        what the exported policy is for (task, config, sizes)
+    RUN_DIR/policy_best.*      the same for the best-evaluated chunk's best seed, written during
+                               training (its .json also names the chunk, its evaluation, the
+                               training so far)
     RUN_DIR/summary.json       written when the run finishes: algo, seeds, wall clock, env steps
 """
 
@@ -70,6 +73,8 @@ class RunDir:
     curves = property(lambda self: self.root / "curves.png")
     policy = property(lambda self: self.root / "policy.jaxexport")
     policy_info = property(lambda self: self.root / "policy.json")
+    best_policy = property(lambda self: self.root / "policy_best.jaxexport")
+    best_policy_info = property(lambda self: self.root / "policy_best.json")
     summary = property(lambda self: self.root / "summary.json")
 
     def training(self) -> dict | None:

@@ -4,7 +4,9 @@
 learner's chunk), and after every chunk writes the metrics, checks them for NaN and saves
 an orbax checkpoint, so that ``train_run(run_dir, resume=True)`` continues a killed run
 and ends with exactly the state an uninterrupted run reaches. At the end it evaluates each
-seed, exports the best seed's deterministic policy and plots the learning curves.
+seed, exports the best seed's deterministic policy and plots the learning curves. Whenever
+an evaluation beats every earlier one of the run, that chunk's best seed is exported as
+well (``policy_best.jaxexport``), so a run cut short or past its peak keeps its best policy.
 
 NaN policy: a non-finite loss or metric (from the learner or from the physics feeding it)
 stops the run with ``TrainingDiverged``, naming the chunk, the env step and the last good
@@ -242,6 +244,7 @@ def _run_chunks(run_dir: RunDir, spec: RunSpec, compiled: Compiled, mgr, resume:
             state = new_state
             if last or (eval_every and (chunk + 1) % eval_every == 0):
                 row.update(evaluate_seeds(spec, compiled, state))
+                best_score = export_if_best(run_dir, spec, compiled.env, state, row, chunk, last, wall(), best_score)
             rows = log.write(chunk, wall(), row)
             if (chunk + 1) % checkpoint_every == 0 or last:
                 checkpoints.save(mgr, chunk + 1, state, {"wall_clock_s": wall()})
@@ -281,12 +284,39 @@ def plot_curves(run_dir: RunDir, spec: RunSpec, metrics: tuple[str, ...] = (), p
     plot_run(run_dir.metrics, path, f"{spec.task} / {spec.algo}", metrics)
 
 
-def export_seed(run_dir: RunDir, spec: RunSpec, env: Env, seed_state: Any, seed: int) -> None:
-    """Exports one seed's deterministic policy to ``run_dir.policy``."""
+def export_seed(run_dir: RunDir, spec: RunSpec, env: Env, seed_state: Any, seed: int, path: Path | None = None,
+                extra_info: dict | None = None) -> None:
+    """Exports one seed's deterministic policy to ``path`` (default ``run_dir.policy``),
+    ``extra_info`` added to what its info file says."""
     act = get_algorithm(spec.algo).deterministic_policy(spec.algo_config, env, seed_state)
     info = {"task": spec.task, "task_config": dataclasses.asdict(spec.task_config), "algo": spec.algo,
-            "seed": seed, "run_dir": run_dir.root.name}
-    export_policy(act, env.observation_size, run_dir.policy, info)
+            "seed": seed, "run_dir": run_dir.root.name, **(extra_info or {})}
+    export_policy(act, env.observation_size, path or run_dir.policy, info)
+
+
+def best_eval_score(run_dir: RunDir) -> float:
+    """The ``eval_score`` of the run's best-evaluated policy so far (-inf before any)."""
+    info = run_dir.best_policy_info
+    return json.loads(info.read_text())["evaluation"]["eval_score"] if info.exists() else -math.inf
+
+
+def export_if_best(run_dir: RunDir, spec: RunSpec, env: Env, state: Any, row: dict[str, np.ndarray], chunk: int,
+                   last: bool, wall_clock_s: float, best_score: float) -> float:
+    """Where the evaluated chunk ``chunk`` (``row``: metric -> [seeds], ``eval_*`` included)
+    has a seed whose ``eval_score`` beats ``best_score``, exports the best such seed of
+    ``state`` [seeds, ...] to ``run_dir.best_policy``, its info naming the chunk, the seed's
+    evaluation and the training so far (as ``RunDir.training`` gives it); returns the best
+    score now."""
+    scores = np.asarray(row["eval_score"], dtype=float)
+    if np.all(np.isnan(scores)) or np.nanmax(scores) <= best_score:
+        return best_score
+    seed = int(np.nanargmax(scores))
+    evaluation = {name: float(np.asarray(values)[seed]) for name, values in row.items() if name.startswith("eval_")}
+    training = {"algo": spec.algo, "seeds": spec.seeds, "wall_clock_s": wall_clock_s,
+                "env_steps": int(np.asarray(row["env_steps"])[seed]), "finished": last}
+    export_seed(run_dir, spec, env, jax.tree.map(lambda x: x[seed], state), seed, run_dir.best_policy,
+                {"chunk": chunk, "evaluation": evaluation, "training": training})
+    return float(scores[seed])
 
 
 def export_run(run_dir: RunDir, seed: int | None = None) -> int:

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import mjx_harvest
-from mjx_harvest import checkpoints, cli, trainer
+from mjx_harvest import checkpoints, cli, policies, trainer
 from mjx_harvest.algorithms import get_algorithm
 from mjx_harvest.checkpoints import CheckpointError
 from mjx_harvest.run_dir import RunDir, RunSpec
@@ -134,6 +134,52 @@ def test_exported_policy_acts_as_the_trained_one(algo, sac_runs, tmp_path):
     assert not np.allclose(loaded(obs)[0], loaded(obs)[1])
     info = json.loads(run.policy_info.read_text())
     assert info["task"] == "point_reach" and info["algo"] == algo and info["action_size"] == 2
+
+
+def test_the_best_evaluation_is_exported_and_a_resume_keeps_it(sac_runs):
+    """``policy_best`` is the chunk and seed with the highest ``eval_score`` in metrics.jsonl
+    (the first of equals), in the uninterrupted run and the resumed one alike."""
+    spec, whole, broken = sac_runs[:3]
+    rows = [json.loads(line) for line in whole.metrics.read_text().splitlines()]
+    top = max((r for r in rows if r.get("eval_score") is not None), key=lambda r: r["eval_score"])
+    infos = [json.loads(run.best_policy_info.read_text()) for run in (whole, broken)]
+    for info in infos:
+        assert (info["chunk"], info["seed"]) == (top["chunk"], top["seed"])
+        assert info["evaluation"]["eval_score"] == pytest.approx(top["eval_score"], rel=1e-6)
+        assert info["training"]["env_steps"] == top["env_steps"]
+    assert infos[0]["evaluation"] == infos[1]["evaluation"]
+    obs = jax.random.normal(jax.random.PRNGKey(2), (5, mjx_harvest.make(spec.task).observation_size))
+    np.testing.assert_array_equal(mjx_harvest.load_policy(whole.best_policy)(obs),
+                                  mjx_harvest.load_policy(broken.best_policy)(obs))
+
+
+def test_the_best_policy_is_the_best_chunk_not_the_last(tmp_path, monkeypatch):
+    """With evaluation scores rigged to peak at the second of three chunks (seed 1), the
+    best policy acts as that chunk's seed 1 did, not as the final policy, and ``eval``
+    reports the training it had then."""
+    spec = spec_of("ppo", PPO_SMALL)  # chunks of 2, 2 and 1 train steps of 32 env steps
+    rigged = iter([[1.0, 0.0], [3.0, 5.0], [4.0, 2.0]])
+    seen = []
+
+    def evaluate(spec, compiled, state):
+        seen.append(state)
+        return {"eval_score": np.asarray(next(rigged))}
+
+    monkeypatch.setattr(trainer, "evaluate_seeds", evaluate)
+    run = RunDir(tmp_path)
+    trainer.train_run(run, spec, eval_every=1)
+    info = json.loads(run.best_policy_info.read_text())
+    assert (info["chunk"], info["seed"], info["evaluation"]) == (1, 1, {"eval_score": 5.0})
+    assert info["training"] == {"algo": "ppo", "seeds": 2, "wall_clock_s": info["training"]["wall_clock_s"],
+                                "env_steps": 4 * 32, "finished": False}
+    env = mjx_harvest.make(spec.task)
+    at_peak = get_algorithm("ppo").deterministic_policy(spec.algo_config, env,
+                                                        jax.tree.map(lambda x: x[1], seen[1]))
+    obs = jax.random.normal(jax.random.PRNGKey(4), (6, env.observation_size)) * 2.0
+    best = mjx_harvest.load_policy(run.best_policy)
+    np.testing.assert_allclose(best(obs), at_peak(obs), rtol=1e-5, atol=1e-6)
+    assert not np.allclose(best(obs), mjx_harvest.load_policy(run.policy)(obs), atol=1e-4)
+    assert policies.resolve(spec.task, str(run.best_policy), env).training == info["training"]
 
 
 def test_resume_without_checkpoint_is_an_error(tmp_path):
