@@ -234,6 +234,7 @@ def _run_chunks(run_dir: RunDir, spec: RunSpec, compiled: Compiled, mgr, resume:
     log = MetricsLog(run_dir.metrics, run_dir.tensorboard, spec.seeds, keep_chunks=done)
     wall = lambda: wall_before + time.perf_counter() - start  # noqa: E731
     last_saved, row = done, None
+    best_score = best_eval_score(run_dir) if resume else -math.inf
     try:
         for chunk in range(done, len(compiled.lengths)):
             last = chunk == len(compiled.lengths) - 1
