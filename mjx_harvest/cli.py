@@ -8,7 +8,6 @@
 """
 
 import dataclasses
-import json
 import sys
 import time
 from pathlib import Path
@@ -25,6 +24,7 @@ from mjx_harvest.compile_cache import enable_compile_cache
 from mjx_harvest.envs import ball_balance_table, harvest_table
 from mjx_harvest.episode_trace import episode_ends, make_trace, plot_trace
 from mjx_harvest.evaluate import make_segments
+from mjx_harvest.export import policy_info
 from mjx_harvest.overrides import parse_overrides
 from mjx_harvest.policies import EvalPolicy, resolve
 from mjx_harvest.run_dir import RunDir, RunSpec
@@ -216,7 +216,7 @@ def train(
     console.print(f"done in {summary['wall_clock_s']:.0f} s; evaluation return per seed: {returns}; "
                   f"exported seed {summary['best_seed']} to {run_dir.policy}; curves in {run_dir.curves}")
     if run_dir.best_policy_info.exists():  # absent only where every evaluation was NaN
-        best = json.loads(run_dir.best_policy_info.read_text())
+        best = policy_info(run_dir.best_policy)
         console.print(f"the best evaluation (chunk {best['chunk'] + 1}, seed {best['seed']}, eval_score "
                       f"{best['evaluation']['eval_score']:.3f}) is exported to {run_dir.best_policy}")
 

@@ -29,7 +29,7 @@ from mjx_harvest import checkpoints, registry, warm_start
 from mjx_harvest.agents import chunks
 from mjx_harvest.algorithms import get_algorithm
 from mjx_harvest.env import Env
-from mjx_harvest.export import export_policy
+from mjx_harvest.export import export_policy, policy_info
 from mjx_harvest.metrics_log import MetricsLog
 from mjx_harvest.run_dir import RunDir, RunSpec
 
@@ -297,8 +297,8 @@ def export_seed(run_dir: RunDir, spec: RunSpec, env: Env, seed_state: Any, seed:
 
 def best_eval_score(run_dir: RunDir) -> float:
     """The ``eval_score`` of the run's best-evaluated policy so far (-inf before any)."""
-    info = run_dir.best_policy_info
-    return json.loads(info.read_text())["evaluation"]["eval_score"] if info.exists() else -math.inf
+    found = run_dir.best_policy_info.exists()
+    return policy_info(run_dir.best_policy)["evaluation"]["eval_score"] if found else -math.inf
 
 
 def export_if_best(run_dir: RunDir, spec: RunSpec, env: Env, state: Any, row: dict[str, np.ndarray], chunk: int,
