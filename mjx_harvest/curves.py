@@ -26,7 +26,8 @@ def curves_figure(rows: list[dict], title: str = "", metrics: tuple[str, ...] = 
     names = list(metrics) or sorted(logged, key=lambda n: (n != "episode_return", n))
     cols = min(3, len(names))
     rows_n = math.ceil(len(names) / cols)
-    fig, axes = plt.subplots(rows_n, cols, figsize=(4.2 * cols, 3.0 * rows_n), squeeze=False, sharex="all")
+    fig, axes = plt.subplots(rows_n, cols, figsize=(4.2 * cols, 3.0 * rows_n), squeeze=False, sharex="all",
+                             layout="constrained")  # keeps the title clear of the top panels
     for ax, name in zip(axes.flat, names):
         for seed in sorted({r["seed"] for r in rows}):
             points = [(r["env_steps"], r[name]) for r in rows if r["seed"] == seed and r.get(name) is not None]
@@ -42,7 +43,6 @@ def curves_figure(rows: list[dict], title: str = "", metrics: tuple[str, ...] = 
     if axes.flat[0].lines:
         axes.flat[0].legend(fontsize=8)
     fig.suptitle(title)
-    fig.tight_layout()
     return fig
 
 
