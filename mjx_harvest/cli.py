@@ -8,6 +8,7 @@
 """
 
 import dataclasses
+import math
 import sys
 import time
 from pathlib import Path
@@ -170,6 +171,7 @@ def train(
     init_from: Path | None = None,
     checkpoint_every: int = 1,
     eval_every: int = 5,
+    time_limit_s: float | None = None,
 ) -> None:
     """Trains a policy; writes the run directory (config, metrics, TensorBoard, checkpoints,
     curves.png, the exported policy).
@@ -192,11 +194,16 @@ def train(
       checkpoint_every: save a checkpoint every this many chunks (and after the last).
       eval_every: evaluate the deterministic policy every this many chunks (and after the
         last; 0: only at the end); logged as eval_<metric> (e.g. eval_success).
+      time_limit_s: a wall-clock budget in seconds, compilation included: stop after the
+        chunk past which one more would end beyond it, evaluated, checkpointed, exported
+        and plotted as a finished run is; --resume continues it.
     """
     enable_compile_cache()
     if checkpoint_every < 1 or eval_every < 0:
         raise SystemExit(f"--checkpoint-every must be >= 1 and --eval-every >= 0, got {checkpoint_every} "
                          f"and {eval_every}")
+    if time_limit_s is not None and not time_limit_s > 0:
+        raise SystemExit(f"--time-limit-s must be > 0 seconds, got {time_limit_s}")
     if resume is not None and init_from is not None:
         raise SystemExit("--resume continues a run and --init-from starts a new one: give one of them")
     if resume is not None:
@@ -211,8 +218,13 @@ def train(
         run_dir = RunDir(out or Path("runs") / f"{task}_{algo}")
     console.print(f"{'resuming' if resume else 'training'} {spec.task} with {spec.algo}, {spec.seeds} seed(s), "
                   f"{spec.algo_config.num_envs} envs each, {spec.algo_config.total_env_steps:,} env steps: {run_dir.root}")
-    summary = _train_with_progress(run_dir, spec, resume is not None, checkpoint_every, eval_every)
+    summary = _train_with_progress(run_dir, spec, resume is not None, checkpoint_every, eval_every,
+                                   math.inf if time_limit_s is None else time_limit_s)
     returns = ", ".join("-" if r is None else f"{r:.3f}" for r in summary["eval_return"])
+    if not summary["finished"]:
+        console.print(f"stopped by --time-limit-s {time_limit_s:g} at {summary['env_steps']:,} of "
+                      f"{spec.algo_config.total_env_steps:,} env steps; continue with "
+                      f"`mjx-harvest train --resume {run_dir.root}`")
     console.print(f"done in {summary['wall_clock_s']:.0f} s; evaluation return per seed: {returns}; "
                   f"exported seed {summary['best_seed']} to {run_dir.policy}; curves in {run_dir.curves}")
     if run_dir.best_policy_info.exists():  # absent only where every evaluation was NaN
@@ -230,7 +242,8 @@ def _new_spec(task, algo, seeds, seed, num_envs, total_env_steps, config, overri
                        None if init_from is None else str(init_from))
 
 
-def _train_with_progress(run_dir: RunDir, spec: RunSpec, resume: bool, checkpoint_every: int, eval_every: int) -> dict:
+def _train_with_progress(run_dir: RunDir, spec: RunSpec, resume: bool, checkpoint_every: int, eval_every: int,
+                         time_limit_s: float) -> dict:
     """``train_run`` with a progress bar of chunks showing the latest training return (a line
     per chunk where the output is not a terminal, as in a batch job's log)."""
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
@@ -255,7 +268,8 @@ def _train_with_progress(run_dir: RunDir, spec: RunSpec, resume: bool, checkpoin
 
         try:
             return train_run(run_dir, spec, resume=resume, checkpoint_every=checkpoint_every,
-                             eval_every=eval_every, on_chunk=on_chunk, on_compiled=on_compiled)
+                             eval_every=eval_every, on_chunk=on_chunk, on_compiled=on_compiled,
+                             time_limit_s=time_limit_s)
         except KeyboardInterrupt:
             raise SystemExit(f"interrupted; continue from the last checkpoint with "
                              f"`mjx-harvest train --resume {run_dir.root}`") from None

@@ -78,11 +78,13 @@ class RunDir:
     summary = property(lambda self: self.root / "summary.json")
 
     def training(self) -> dict | None:
-        """How the run was trained: ``summary.json`` with ``finished`` True; for a run cut short
-        (killed, no summary), ``algo``, ``seeds`` and the last logged chunk's ``wall_clock_s``
-        (s) and ``env_steps`` (per seed) with ``finished`` False; None before any chunk."""
+        """How the run was trained: ``summary.json`` (``finished`` False where the time limit
+        stopped it, True where it ran to the end or the summary predates the flag); for a run
+        cut short (killed, no summary), ``algo``, ``seeds`` and the last logged chunk's
+        ``wall_clock_s`` (s) and ``env_steps`` (per seed) with ``finished`` False; None before
+        any chunk."""
         if self.summary.exists():
-            return {**json.loads(self.summary.read_text()), "finished": True}
+            return {"finished": True, **json.loads(self.summary.read_text())}
         rows = read_rows(self.metrics)
         if not rows:
             return None

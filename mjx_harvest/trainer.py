@@ -193,18 +193,21 @@ def refuse_existing_run(run_dir: RunDir) -> None:
 
 def train_run(run_dir: RunDir, spec: RunSpec | None = None, resume: bool = False, checkpoint_every: int = 1,
               eval_every: int = 0, on_chunk: Callable[[int, int, list[dict]], None] | None = None,
-              on_compiled: Callable[[float], None] | None = None) -> dict:
+              on_compiled: Callable[[float], None] | None = None, time_limit_s: float = math.inf) -> dict:
     """Trains (or, with ``resume``, continues) the run in ``run_dir``; returns the summary.
 
     ``spec`` is required for a new run and read from ``run_dir`` on resume. Every
     ``eval_every`` chunks (0: never) and after the last one, the chunk's row gets the
     deterministic policy's evaluation (``evaluate_seeds``; its time counts in the wall
-    clock), and the last one picks the exported seed. ``on_chunk(done, total, rows)`` is
-    called after every chunk with its JSON rows, ``on_compiled(seconds)`` once the programs
-    are compiled (for progress display).
+    clock), and the last one picks the exported seed. The run stops early, as if that chunk
+    were its last, after the first chunk past which one more of the same length would end
+    more than ``time_limit_s`` seconds after this call began (compilation included); a
+    resume continues it. ``on_chunk(done, total, rows)`` is called after every chunk with
+    its JSON rows, ``on_compiled(seconds)`` once the programs are compiled (for progress
+    display).
     The summary (also ``RUN_DIR/summary.json``): per-seed ``eval_return``, the ``best_seed``
-    whose policy was exported, ``wall_clock_s`` (compilation included, summed over resumes)
-    and ``env_steps`` (per seed).
+    whose policy was exported, ``wall_clock_s`` (compilation included, summed over resumes),
+    ``env_steps`` (per seed) and ``finished`` (False where the time limit stopped it).
     """
     spec = run_dir.read_spec() if resume else spec
     if not resume:
@@ -212,62 +215,72 @@ def train_run(run_dir: RunDir, spec: RunSpec | None = None, resume: bool = False
         if spec.init_from:
             warm_start.source_of(spec)
         run_dir.write_spec(spec)
+    run_dir.summary.unlink(missing_ok=True)  # a stopped run's, until this one ends
     start = time.perf_counter()
     compiled = compile_run(spec)
     if on_compiled is not None:
         on_compiled(time.perf_counter() - start)
     mgr = checkpoints.manager(run_dir.checkpoints)
     try:
-        state, wall_before, final_eval = _run_chunks(run_dir, spec, compiled, mgr, resume, checkpoint_every,
-                                                     eval_every, on_chunk, start)
+        state, wall_before, final_eval, stopped = _run_chunks(run_dir, spec, compiled, mgr, resume, checkpoint_every,
+                                                              eval_every, on_chunk, start, start + time_limit_s)
     finally:
         mgr.close()
-    return finish(run_dir, spec, compiled, state, wall_before + time.perf_counter() - start, final_eval)
+    return finish(run_dir, spec, compiled, state, wall_before + time.perf_counter() - start, final_eval,
+                  finished=not stopped)
 
 
 def _run_chunks(run_dir: RunDir, spec: RunSpec, compiled: Compiled, mgr, resume: bool, checkpoint_every: int,
-                eval_every: int, on_chunk, start: float) -> tuple[Any, float, dict | None]:
-    """The chunks still to run, with metrics, NaN checks, evaluations and checkpoints;
-    returns the final state, the wall clock of earlier (resumed) sessions and the last
-    chunk's evaluation (None if no chunk was left to run)."""
+                eval_every: int, on_chunk, start: float, deadline: float) -> tuple[Any, float, dict | None, bool]:
+    """The chunks still to run, with metrics, NaN checks, evaluations and checkpoints, up to
+    the one after which another would end past ``deadline`` (``time.perf_counter`` s);
+    returns the final state, the wall clock of earlier (resumed) sessions, the last chunk's
+    evaluation (None if no chunk was left to run) and whether the deadline stopped it."""
     done, state, wall_before = _start(run_dir, spec, compiled, mgr, resume)
     log = MetricsLog(run_dir.metrics, run_dir.tensorboard, spec.seeds, keep_chunks=done)
     wall = lambda: wall_before + time.perf_counter() - start  # noqa: E731
-    last_saved, row = done, None
+    last_saved, row, stop = done, None, False
     best_score = best_eval_score(run_dir) if resume else -math.inf
     try:
         for chunk in range(done, len(compiled.lengths)):
             last = chunk == len(compiled.lengths) - 1
             fn = compiled.rest_chunk if last and compiled.rest_chunk else compiled.chunk
+            began = time.perf_counter()
             new_state, row = fn(state)
             row = jax.device_get(row)
             check_finite(row, chunk, last_saved, run_dir)
             state = new_state
-            if last or (eval_every and (chunk + 1) % eval_every == 0):
+            now = time.perf_counter()
+            stop = not last and now + (now - began) > deadline  # one more such chunk would end past it
+            if last or stop or (eval_every and (chunk + 1) % eval_every == 0):
                 row.update(evaluate_seeds(spec, compiled, state))
                 best_score = export_if_best(run_dir, spec, compiled.env, state, row, chunk, last, wall(), best_score)
             rows = log.write(chunk, wall(), row)
-            if (chunk + 1) % checkpoint_every == 0 or last:
+            if (chunk + 1) % checkpoint_every == 0 or last or stop:
                 checkpoints.save(mgr, chunk + 1, state, {"wall_clock_s": wall()})
                 last_saved = chunk + 1
             if on_chunk is not None:
                 on_chunk(chunk + 1, len(compiled.lengths), rows)
+            if stop:
+                break
     finally:
         log.close()
-    return state, wall_before, row
+    return state, wall_before, row, stop
 
 
 def finish(run_dir: RunDir, spec: RunSpec, compiled: Compiled, state: Any, wall_clock_s: float,
-           final_eval: dict | None = None) -> dict:
+           final_eval: dict | None = None, finished: bool = True) -> dict:
     """Exports the best seed's policy by ``final_eval`` (the final state's ``evaluate_seeds``,
-    computed if not given), plots, writes ``summary.json``."""
+    computed if not given), plots, writes ``summary.json`` (``finished``: False for a run
+    the time limit stopped)."""
     returns = (final_eval or evaluate_seeds(spec, compiled, state))["eval_score"]
     best = int(np.nanargmax(returns)) if not np.all(np.isnan(returns)) else 0
     export_seed(run_dir, spec, compiled.env, jax.tree.map(lambda x: x[best], state), best)
     plot_curves(run_dir, spec)
     summary = {"task": spec.task, "algo": spec.algo, "seeds": spec.seeds,
                "eval_return": [None if math.isnan(r) else float(r) for r in returns], "best_seed": best,
-               "wall_clock_s": wall_clock_s, "env_steps": int(np.asarray(state.env_steps)[best])}
+               "wall_clock_s": wall_clock_s, "env_steps": int(np.asarray(state.env_steps)[best]),
+               "finished": finished}
     run_dir.summary.write_text(json.dumps(summary, indent=2) + "\n")
     return summary
 

@@ -94,6 +94,38 @@ def test_a_cut_run_says_how_far_it_trained(sac_runs):
     assert whole.training() == {**sac_runs[3], "finished": True}
 
 
+def test_a_time_limit_stops_at_a_chunk_and_a_resume_finishes_the_run(sac_runs, tmp_path):
+    """Past its time limit at the first chunk (compiling alone takes longer), a run stops
+    there as if it were its last: evaluated, checkpointed, exported, plotted, unfinished.
+    Resumed without a limit, it ends where the uninterrupted run does."""
+    spec, whole, _, whole_summary = sac_runs[:4]
+    run = RunDir(tmp_path)
+    stopped = trainer.train_run(run, spec, eval_every=2, time_limit_s=1e-6)
+    assert stopped["finished"] is False and stopped["env_steps"] == 4 * 4  # one chunk of 4 steps of 4 envs
+    assert run.training()["finished"] is False and latest_state(run, spec)[0] == 1
+    rows = [json.loads(line) for line in run.metrics.read_text().splitlines()]
+    assert [r["chunk"] for r in rows] == [0, 0] and all("eval_score" in r for r in rows)
+    assert run.policy.exists() and run.best_policy.exists() and run.curves.exists()
+    resumed = trainer.train_run(run, resume=True, eval_every=2)
+    assert resumed["finished"] is True and resumed["eval_return"] == whole_summary["eval_return"]
+    for a, b in zip(jax.tree.leaves(latest_state(whole, spec)[1]), jax.tree.leaves(latest_state(run, spec)[1])):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_cli_rejects_a_time_limit_that_is_not_positive():
+    with pytest.raises(SystemExit, match="--time-limit-s must be > 0 seconds, got 0"):
+        cli.train("point_reach", time_limit_s=0)
+
+
+def test_cli_says_how_to_continue_a_run_the_time_limit_stopped(tmp_path, capsys):
+    config = tuple(f"{k}={v}" for k, v in PPO_SMALL.items())
+    cli.train("point_reach", algo="ppo", config=config, out=tmp_path, time_limit_s=1e-6)
+    said = "".join(capsys.readouterr().out.split())  # the console wraps long lines, paths too
+    expected = (f"stopped by --time-limit-s 1e-06 at 64 of 160 env steps; continue with "
+                f"`mjx-harvest train --resume {tmp_path}`")
+    assert "".join(expected.split()) in said  # one chunk: 2 updates of 8 steps of 4 envs
+
+
 def test_the_seeds_differ(sac_runs):
     summary = sac_runs[3]
     assert len(summary["eval_return"]) == 2 and summary["eval_return"][0] != summary["eval_return"][1]
