@@ -171,7 +171,7 @@ def train(
     init_from: Path | None = None,
     checkpoint_every: int = 1,
     eval_every: int = 5,
-    time_limit_s: float | None = None,
+    time_limit_s: float = math.inf,
 ) -> None:
     """Trains a policy; writes the run directory (config, metrics, TensorBoard, checkpoints,
     curves.png, the exported policy).
@@ -202,7 +202,7 @@ def train(
     if checkpoint_every < 1 or eval_every < 0:
         raise SystemExit(f"--checkpoint-every must be >= 1 and --eval-every >= 0, got {checkpoint_every} "
                          f"and {eval_every}")
-    if time_limit_s is not None and not time_limit_s > 0:
+    if not time_limit_s > 0:
         raise SystemExit(f"--time-limit-s must be > 0 seconds, got {time_limit_s}")
     if resume is not None and init_from is not None:
         raise SystemExit("--resume continues a run and --init-from starts a new one: give one of them")
@@ -218,8 +218,7 @@ def train(
         run_dir = RunDir(out or Path("runs") / f"{task}_{algo}")
     console.print(f"{'resuming' if resume else 'training'} {spec.task} with {spec.algo}, {spec.seeds} seed(s), "
                   f"{spec.algo_config.num_envs} envs each, {spec.algo_config.total_env_steps:,} env steps: {run_dir.root}")
-    summary = _train_with_progress(run_dir, spec, resume is not None, checkpoint_every, eval_every,
-                                   math.inf if time_limit_s is None else time_limit_s)
+    summary = _train_with_progress(run_dir, spec, resume is not None, checkpoint_every, eval_every, time_limit_s)
     returns = ", ".join("-" if r is None else f"{r:.3f}" for r in summary["eval_return"])
     if not summary["finished"]:
         console.print(f"stopped by --time-limit-s {time_limit_s:g} at {summary['env_steps']:,} of "
