@@ -194,9 +194,9 @@ def train(
       checkpoint_every: save a checkpoint every this many chunks (and after the last).
       eval_every: evaluate the deterministic policy every this many chunks (and after the
         last; 0: only at the end); logged as eval_<metric> (e.g. eval_success).
-      time_limit_s: a wall-clock budget in seconds, compilation included: stop after the
-        chunk past which one more would end beyond it, evaluated, checkpointed, exported
-        and plotted as a finished run is; --resume continues it.
+      time_limit_s: a wall-clock budget in seconds for this command, compilation included:
+        stop after the chunk past which one more would end beyond it, evaluated,
+        checkpointed, exported and plotted as a finished run is; --resume continues it.
     """
     enable_compile_cache()
     if checkpoint_every < 1 or eval_every < 0:
