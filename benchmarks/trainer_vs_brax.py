@@ -30,7 +30,9 @@ Measured per run:
   first interval (brax compiles in it; ours compiled before it) and SAC's random-action
   prefill (``learning_starts``); null with fewer than two evaluations after it.
 
-The JSON is written after every run. Per algorithm it holds each trainer's best run (the
+The JSON is written after every evaluation, the run in progress included (``stopped``:
+``running``), so a call cut short keeps the curves so far; one stopped by Ctrl-C or
+``timeout -s INT`` marks its run ``interrupted``, prints the table and exits 130. Per algorithm it holds each trainer's best run (the
 first to reach the target, else the best value); ``sweep`` holds every run with its curve.
 A run of other algorithms into the same ``--out`` keeps the algorithms it did not measure,
 each with the provenance of the call that did (its ``measured``).
@@ -95,7 +97,7 @@ class Run:
 
     Curve points: ``wall_s`` since the run's start, ``env_steps``, ``train_s`` (training
     time so far, evaluations excluded; None for brax's evaluation before training) and the
-    target metric's ``value``.
+    target metric's ``value``. ``on_record(run)`` is called after each evaluation.
     """
 
     trainer: str
@@ -107,7 +109,8 @@ class Run:
     warmup_env_steps: int
     brax_settings: dict | None = None
     curve: list[dict] = dataclasses.field(default_factory=list)
-    stopped: str = "total_env_steps"
+    stopped: str = "running"
+    on_record: Callable[["Run"], None] = dataclasses.field(default=lambda run: None, repr=False, compare=False)
 
     def record(self, wall_s: float, env_steps: int, train_s: float | None, value: float) -> bool:
         """Adds an evaluation; True when the run should stop: the target is reached, or the
@@ -117,7 +120,14 @@ class Run:
             self.stopped = "target"
         elif wall_s + self._last_interval_s() > self.budget_s:
             self.stopped = "budget"
-        return self.stopped != "total_env_steps"
+        self.on_record(self)
+        return self.stopped != "running"
+
+    def finish(self) -> "Run":
+        """Marks a run that neither the target nor the budget stopped as ended at ``total_env_steps``."""
+        if self.stopped == "running":
+            self.stopped = "total_env_steps"
+        return self
 
     def _trained(self) -> list[dict]:
         return [p for p in self.curve if p["train_s"] is not None]
@@ -282,14 +292,21 @@ def learner_config(task: str, algo: str, overrides: dict, eval_every_env_steps: 
     return config.validated(chunk_train_steps=min(max(1, eval_every_env_steps // per_step), config.num_train_steps))
 
 
-def measure(env: Env, spec: RunSpec, trainer: str, overrides: dict, target: Target, budget_s: float) -> Run:
-    """One run of ``trainer`` with ``spec``'s learner config on ``env`` (``spec``'s task)."""
+def new_run(spec: RunSpec, trainer: str, overrides: dict, target: Target, budget_s: float,
+            on_record: Callable[[Run], None]) -> Run:
+    """The not yet started ``Run`` of ``trainer`` with ``spec``'s learner config."""
     algo, config = spec.algo, spec.algo_config
     bridge = BRIDGES[algo]
-    run = Run(trainer=trainer, algo=algo, overrides=overrides, config=dataclasses.asdict(config), target=target,
-              budget_s=budget_s, warmup_env_steps=bridge.warmup_env_steps(config),
-              brax_settings=bridge.brax_settings(config) if trainer == "brax" else None)
-    return run_ours(spec, run) if trainer == "ours" else run_brax(env, algo, run, config, spec.seed)
+    return Run(trainer=trainer, algo=algo, overrides=overrides, config=dataclasses.asdict(config), target=target,
+               budget_s=budget_s, warmup_env_steps=bridge.warmup_env_steps(config),
+               brax_settings=bridge.brax_settings(config) if trainer == "brax" else None, on_record=on_record)
+
+
+def measure(env: Env, spec: RunSpec, run: Run) -> Run:
+    """Trains ``run``'s trainer with ``spec``'s learner config on ``env`` (``spec``'s task)."""
+    if run.trainer == "ours":
+        return run_ours(spec, run).finish()
+    return run_brax(env, spec.algo, run, spec.algo_config, spec.seed).finish()
 
 
 def best_run(runs: list[Run]) -> Run:
@@ -403,16 +420,36 @@ def main(task: str = "harvest", algos: tuple[Literal["sac", "ppo"], ...] = ALGOS
     header = {"task": task, "task_overrides": task_overrides, "target": dataclasses.asdict(target),
               "budget_s": budget_s, "eval_every_env_steps": eval_every_env_steps}
     runs: list[Run] = []
-    for algo, settings in sweep_overrides(sweep, algos).items():
-        for overrides in settings:
-            config = learner_config(task, algo, {**overrides, **fixed}, eval_every_env_steps)
-            spec = RunSpec(task=task, task_config=env.config, algo=algo, algo_config=config, seeds=1, seed=seed)
-            for trainer in trainers:
-                runs.append(measure(env, spec, trainer, overrides, target, budget_s))
-                console.print(f"{algo} {trainer} {overrides or 'preset'}: stopped at {runs[-1].stopped}, best "
-                              f"{runs[-1].best_value:.3f}, time to target {runs[-1].time_to_target_s}, "
-                              f"env steps/s {runs[-1].env_steps_per_s}")
-                write_json(out, merged_with_earlier(out, results(header, runs, target)))
+
+    def write() -> None:
+        write_json(out, merged_with_earlier(out, results(header, runs, target)))
+
+    def show_and_write(run: Run) -> None:
+        """Shows ``run``'s latest evaluation and writes the JSON with every run so far."""
+        point = run.curve[-1]
+        console.print(f"{run.algo} {run.trainer}: {point['wall_s']:.0f} s, {point['env_steps']:,} env steps, "
+                      f"{target.metric} {point['value']:.3f}")
+        write()
+
+    try:
+        for algo, settings in sweep_overrides(sweep, algos).items():
+            for overrides in settings:
+                config = learner_config(task, algo, {**overrides, **fixed}, eval_every_env_steps)
+                spec = RunSpec(task=task, task_config=env.config, algo=algo, algo_config=config, seeds=1, seed=seed)
+                for trainer in trainers:
+                    runs.append(new_run(spec, trainer, overrides, target, budget_s, show_and_write))
+                    measure(env, spec, runs[-1])
+                    console.print(f"{algo} {trainer} {overrides or 'preset'}: stopped at {runs[-1].stopped}, best "
+                                  f"{runs[-1].best_value:.3f}, time to target {runs[-1].time_to_target_s}, "
+                                  f"env steps/s {runs[-1].env_steps_per_s}")
+                    write()
+    except KeyboardInterrupt:
+        if runs and runs[-1].stopped == "running":
+            runs[-1].stopped = "interrupted"
+            write()
+        print_table(console, runs, f"{task}: ours vs brax, interrupted ({provenance()['device']})")
+        console.print(f"interrupted; {out} holds the evaluations so far")
+        raise SystemExit(130)
     print_table(console, runs, f"{task}: ours vs brax ({provenance()['device']})")
     console.print(f"wrote {out}")
 

@@ -169,3 +169,23 @@ def test_a_later_call_keeps_the_algorithms_it_did_not_measure_with_their_provena
     assert merged["sweep"] == {"sac": ["sac run"], "ppo": ["ppo run"]}
     other_target = {**later, "target": {"metric": "score", "threshold": 0.0}}
     assert trainer_vs_brax.merged_with_earlier(out, other_target) == other_target
+
+
+def test_an_interrupted_call_keeps_the_evaluations_so_far(monkeypatch, tmp_path):
+    """The JSON is written after every evaluation: a Ctrl-C (or ``timeout -s INT``) after
+    two of ours marks that run ``interrupted`` with both points, and main exits 130."""
+    def two_evaluations_then_ctrl_c(spec, run):
+        for step in (1, 2):
+            run.record(wall_s=10.0 * step, env_steps=64 * step, train_s=5.0 * step, value=-3.0 / step)
+        assert json.loads(out.read_text())["sweep"]["ppo"][0]["stopped"] == "running"
+        raise KeyboardInterrupt
+
+    out = tmp_path / "trainer_vs_brax.json"
+    monkeypatch.setattr(trainer_vs_brax, "run_ours", two_evaluations_then_ctrl_c)
+    with pytest.raises(SystemExit) as stop:
+        trainer_vs_brax.main(task="point_reach", algos=("ppo",), trainers=("ours",), target_metric="score",
+                             target_threshold=0.0, out=out)
+    assert stop.value.code == 130
+    (run,) = json.loads(out.read_text())["sweep"]["ppo"]
+    assert run["stopped"] == "interrupted" and [p["env_steps"] for p in run["curve"]] == [64, 128]
+    assert run["best_score"] == -1.5
