@@ -338,12 +338,12 @@ def algo_summary(runs: list[Run], target: Target) -> dict:
     return summary
 
 
-def results(header: dict, runs: list[Run], target: Target) -> dict:
-    """The JSON: provenance, ``header``, an ``algo_summary`` per algorithm run so far and
+def results(call: dict, header: dict, runs: list[Run], target: Target) -> dict:
+    """The JSON: ``call``'s provenance (taken at the call's start, so a commit made while it
+    runs is not recorded as its code), ``header``, an ``algo_summary`` per algorithm run so far and
     every run under ``sweep``. Each summary also holds the call that measured it under
     ``measured`` (provenance, budget, evaluation interval), which a later call for other
     algorithms into the same file keeps while it rewrites the top level."""
-    call = provenance()
     measured = {**call, "budget_s": header["budget_s"], "eval_every_env_steps": header["eval_every_env_steps"]}
     by_algo = {algo: [r for r in runs if r.algo == algo] for algo in ALGOS if any(r.algo == algo for r in runs)}
     return {**call, **header,
@@ -420,9 +420,10 @@ def main(task: str = "harvest", algos: tuple[Literal["sac", "ppo"], ...] = ALGOS
     header = {"task": task, "task_overrides": task_overrides, "target": dataclasses.asdict(target),
               "budget_s": budget_s, "eval_every_env_steps": eval_every_env_steps}
     runs: list[Run] = []
+    call = provenance()
 
     def write() -> None:
-        write_json(out, merged_with_earlier(out, results(header, runs, target)))
+        write_json(out, merged_with_earlier(out, results(call, header, runs, target)))
 
     def show_and_write(run: Run) -> None:
         """Shows ``run``'s latest evaluation and writes the JSON with every run so far."""
@@ -447,10 +448,10 @@ def main(task: str = "harvest", algos: tuple[Literal["sac", "ppo"], ...] = ALGOS
         if runs and runs[-1].stopped == "running":
             runs[-1].stopped = "interrupted"
             write()
-        print_table(console, runs, f"{task}: ours vs brax, interrupted ({provenance()['device']})")
+        print_table(console, runs, f"{task}: ours vs brax, interrupted ({call['device']})")
         console.print(f"interrupted; {out} holds the evaluations so far")
         raise SystemExit(130)
-    print_table(console, runs, f"{task}: ours vs brax ({provenance()['device']})")
+    print_table(console, runs, f"{task}: ours vs brax ({call['device']})")
     console.print(f"wrote {out}")
 
 
