@@ -94,6 +94,8 @@ ACTION_MODES = ("wrist", "osc", "wrist_residual")
 class BallBalanceConfig(TaskConfig):
     """Static settings and the default traced parameters of the ball_balance task."""
 
+    reward_fields = ("k_ball", "w_ball", "w_tilt", "w_effort", "r_collision", "r_ball_off")
+
     control_dt_s: float = 0.01
     episode_s: float = 10.0
     action_mode: str = "wrist"

@@ -68,6 +68,8 @@ MAX_LAYOUT_TRIES = 16
 class HarvestConfig(TaskConfig):
     """Static settings and the default traced parameters of the harvest task."""
 
+    reward_fields = ("k_t", "k_e", "r_c", "r_s")
+
     control_dt_s: float = 0.5
     episode_s: float = 10.0
     null_space: bool = True

@@ -54,7 +54,8 @@ def evaluate(
       task: registered task name (e.g. harvest).
       policy: baseline names (harvest: osc, gravity; ball_balance: pd, pd_clear), run directories or exported policy
         files, each optionally as NAME=WHAT to name its row (e.g. osc_rl=runs/harvest_sac). A trained policy plays
-        in the task config it was trained with, --override on top; a baseline in the default config.
+        in the task config it was trained with, --override on top; a baseline in the default config. Every
+        policy is scored with the default reward weights (--override on top), not those it was trained with.
       episodes: number of episodes, all run side by side in one batch.
       seed: PRNG seed of the episodes' layouts.
       override: task config overrides as key=value (e.g. n_branches=2 kp=50.0), for every policy.
@@ -70,6 +71,7 @@ def evaluate(
     overrides = parse_overrides(override)
     env = registry.make(task, **overrides)
     chosen = [resolve(task, text, env) for text in policy]
+    _say_reward_weights(chosen, env.config)
     enable_compile_cache()
     rows = _run_policies(task, overrides, chosen, episodes, seed, table.summarise)
     table.print(rows, console)
@@ -109,6 +111,7 @@ def trace(
     overrides = parse_overrides(override)
     env = registry.make(task, **overrides)
     chosen = [resolve(task, text, env) for text in policy]
+    _say_reward_weights(chosen, env.config)
     enable_compile_cache()
     traces, dt_s = {}, {}
     for choice in chosen:
@@ -123,6 +126,15 @@ def trace(
         console.print(f"{choice.name}: episodes ran {ends} s (of {steps * dt:.2f} s traced)")
     out = plot_trace(traces, dt_s, out or Path("runs") / "eval" / f"{task}_trace.png", quantities)
     console.print(f"wrote {out}")
+
+
+def _say_reward_weights(chosen: list[EvalPolicy], config) -> None:
+    """Tells of each policy trained with other reward weights than ``config``'s, which score it."""
+    for choice in chosen:
+        if choice.trained_reward:
+            trained = ", ".join(f"{k}={v:g}" for k, v in choice.trained_reward.items())
+            scored = ", ".join(f"{k}={getattr(config, k):g}" for k in choice.trained_reward)
+            console.print(f"{choice.name}: trained with {trained}; scored with {scored} (set with --override)")
 
 
 def _training_row(summary: dict) -> dict:

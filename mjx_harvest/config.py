@@ -7,7 +7,7 @@ the field and what it accepts.
 """
 
 import dataclasses
-from typing import Any, Self
+from typing import Any, ClassVar, Self
 
 import jax.numpy as jnp
 
@@ -44,7 +44,11 @@ def _check_type(field: str, default: Any, value: Any) -> None:
 
 @dataclasses.dataclass(frozen=True)
 class TaskConfig:
-    """Base of task configs: override checking; subclasses add ``check`` for ranges."""
+    """Base of task configs: override checking; subclasses add ``check`` for ranges and
+    name in ``reward_fields`` the fields that only weight the reward (an evaluation scores
+    every policy with the evaluated config's, whatever a policy was trained with)."""
+
+    reward_fields: ClassVar[tuple[str, ...]] = ()
 
     def validated(self, **overrides: Any) -> Self:
         """A copy with ``overrides`` applied, type- and range-checked."""

@@ -12,6 +12,7 @@ from typing import Callable, NamedTuple
 
 import jax
 
+from mjx_harvest import registry
 from mjx_harvest.env import State
 from mjx_harvest.envs import ball_balance_baselines, harvest_baselines
 from mjx_harvest.export import load_policy, policy_info
@@ -26,7 +27,9 @@ class EvalPolicy(NamedTuple):
 
     policy: batched ``state -> actions [batch, act]``; param_overrides: traced env
     parameters it needs (baselines); task_config: the task config it was trained with (an
-    exported policy), {} for baselines; training: how its run was trained, if known
+    exported policy) less its reward weights, {} for baselines; trained_reward: the reward
+    weights it was trained with that differ from the task's defaults ({} for baselines),
+    which the evaluation does not score with; training: how its run was trained, if known
     (``RunDir.training``).
     """
 
@@ -35,6 +38,18 @@ class EvalPolicy(NamedTuple):
     param_overrides: dict
     task_config: dict
     training: dict | None
+    trained_reward: dict = {}
+
+
+def split_reward(task: str, trained_config: dict) -> tuple[dict, dict]:
+    """``trained_config`` (a policy's task config fields) as (the fields it plays with: all
+    but the config's ``reward_fields``, the reward weights that differ from the task's
+    defaults), so that every row of a results table is scored with one reward."""
+    defaults = registry.make_config(task)
+    reward = set(type(defaults).reward_fields)
+    plays = {k: v for k, v in trained_config.items() if k not in reward}
+    trained_reward = {k: v for k, v in trained_config.items() if k in reward and v != getattr(defaults, k)}
+    return plays, trained_reward
 
 
 def _artifact(task: str, name: str, path: Path) -> EvalPolicy:
@@ -48,8 +63,9 @@ def _artifact(task: str, name: str, path: Path) -> EvalPolicy:
         raise ValueError(f"the policy at {path} was trained on {info['task']!r}, not {task!r}")
     act = load_policy(artifact)
     training = run.training() if run else info.get("training")  # a best-evaluated policy's own
+    plays, trained_reward = split_reward(task, info["task_config"])
     return EvalPolicy(name or info.get("run_dir", artifact.stem), lambda state: act(state.obs), {},
-                      info["task_config"], training)
+                      plays, training, trained_reward)
 
 
 def resolve(task: str, text: str, env) -> EvalPolicy:

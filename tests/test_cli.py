@@ -8,7 +8,7 @@ import sys
 import pytest
 
 import mjx_harvest
-from mjx_harvest import cli, registry
+from mjx_harvest import cli, policies, registry
 from mjx_harvest.export import export_policy
 from mjx_harvest.overrides import parse_overrides
 
@@ -18,20 +18,24 @@ FAST = ("control_dt_s=0.02", "episode_s=0.2")
 @pytest.fixture(scope="module")
 def eval_run(tmp_path_factory):
     """One ``eval harvest`` without --out, from a fresh folder holding a table with a row of
-    another method, of the baselines and an exported zero policy (x_desired = the fruit,
-    tau_null = 0): ``(folder, the table it wrote)``. The tests below share its compilations."""
+    another method, of the baselines, an exported zero policy (x_desired = the fruit,
+    tau_null = 0) and the same exported as if trained with other reward weights (twice k_t,
+    r_c 10): ``(folder, the table it wrote)``. The tests below share its compilations."""
     root = tmp_path_factory.mktemp("eval")
     fast = parse_overrides(FAST)
     env = mjx_harvest.make("harvest", **fast)
     zero = root / "zero.jaxexport"
     info = {"task": "harvest", "task_config": dataclasses.asdict(registry.make_config("harvest", **fast))}
     export_policy(lambda obs: obs[:, :env.action_size] * 0.0, env.observation_size, zero, info)
+    reweighted = root / "reweighted.jaxexport"
+    info["task_config"].update(k_t=0.6, r_c=10.0)
+    export_policy(lambda obs: obs[:, :env.action_size] * 0.0, env.observation_size, reweighted, info)
     out = root / "runs" / "eval" / "harvest_table.json"
     out.parent.mkdir(parents=True)
     out.write_text(json.dumps({"rows": {"osc_rl": {"score": 1.0}}}))
     with pytest.MonkeyPatch.context() as patch:
         patch.chdir(root)
-        cli.evaluate("harvest", policy=("osc", "gravity", f"zero={zero}"), episodes=4, override=FAST)
+        cli.evaluate("harvest", policy=("osc", "gravity", f"zero={zero}", f"reweighted={reweighted}"), episodes=4, override=FAST)
     return root, json.loads(out.read_text())
 
 
@@ -41,7 +45,7 @@ def test_eval_writes_the_results_table(eval_run):
     assert not (root / "benchmarks").exists()
     for key in ("device", "date", "commit", "command", "episodes", "rows"):
         assert key in result
-    assert result["episodes"] == 4 and set(result["rows"]) == {"osc", "gravity", "zero", "osc_rl"}
+    assert result["episodes"] == 4 and set(result["rows"]) == {"osc", "gravity", "zero", "reweighted", "osc_rl"}
     gravity = result["rows"]["gravity"]
     # tau = g(q) holds the arm: no harvest, no collision, the whole 0.2 s, score -k_t * 0.2 s.
     assert gravity["success_rate"] == 0 and gravity["collision_rate"] == 0
@@ -52,10 +56,21 @@ def test_eval_writes_the_results_table(eval_run):
 
 
 def test_an_exported_zero_policy_matches_the_osc_baseline(eval_run):
-    """The zero policy, exported and loaded back, gives the osc row."""
+    """The zero policy, exported and loaded back, gives the osc row, also when trained with
+    other reward weights: every row is scored with the default reward (k_t 0.3 of the 0.2 s
+    episodes is what the score would otherwise lose)."""
     rows = eval_run[1]["rows"]
-    for key in ("score", "energy_j", "time_s", "success_rate", "collision_rate"):
-        assert rows["zero"][key] == pytest.approx(rows["osc"][key], rel=1e-5, abs=1e-6), key
+    for name in ("zero", "reweighted"):
+        for key in ("score", "energy_j", "time_s", "success_rate", "collision_rate"):
+            assert rows[name][key] == pytest.approx(rows["osc"][key], rel=1e-5, abs=1e-6), (name, key)
+
+
+def test_a_policy_plays_in_its_training_config_less_its_reward_weights():
+    trained = {"n_leaves": 0, "observe_obstacles": True, "k_t": 0.3, "k_e": 0.045, "r_c": 10.0}
+    plays, reward = policies.split_reward("harvest", trained)
+    assert plays == {"n_leaves": 0, "observe_obstacles": True}
+    assert reward == {"k_e": 0.045, "r_c": 10.0}  # k_t is the default's
+    assert policies.split_reward("ball_balance", {"w_tilt": 0.1, "w_effort": 1.0}) == ({}, {"w_effort": 1.0})
 
 
 @pytest.mark.parametrize(
