@@ -134,7 +134,8 @@ def _say_reward_weights(chosen: list[EvalPolicy], config) -> None:
         if choice.trained_reward:
             trained = ", ".join(f"{k}={v:g}" for k, v in choice.trained_reward.items())
             scored = ", ".join(f"{k}={getattr(config, k):g}" for k in choice.trained_reward)
-            console.print(f"{choice.name}: trained with {trained}; scored with {scored} (set with --override)")
+            console.print(f"{choice.name}: trained with {trained}; scored with the evaluated config's {scored} "
+                          "(--override changes it)")
 
 
 def _training_row(summary: dict) -> dict:

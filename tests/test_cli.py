@@ -9,6 +9,7 @@ import pytest
 
 import mjx_harvest
 from mjx_harvest import cli, policies, registry
+from mjx_harvest.envs.harvest import HarvestConfig
 from mjx_harvest.export import export_policy
 from mjx_harvest.overrides import parse_overrides
 
@@ -71,6 +72,13 @@ def test_a_policy_plays_in_its_training_config_less_its_reward_weights():
     assert plays == {"n_leaves": 0, "observe_obstacles": True}
     assert reward == {"k_e": 0.045, "r_c": 10.0}  # k_t is the default's
     assert policies.split_reward("ball_balance", {"w_tilt": 0.1, "w_effort": 1.0}) == ({}, {"w_effort": 1.0})
+
+
+def test_eval_says_which_reward_weights_score_a_reweighted_policy(capsys):
+    reweighted = policies.EvalPolicy("rc10", None, {}, {}, training=None, trained_reward={"r_c": 10.0})
+    cli._say_reward_weights([reweighted], HarvestConfig())
+    said = " ".join(capsys.readouterr().out.split())
+    assert "rc10: trained with r_c=10; scored with the evaluated config's r_c=4.7" in said
 
 
 @pytest.mark.parametrize(
