@@ -27,16 +27,20 @@ def eval_run(tmp_path_factory):
     env = mjx_harvest.make("harvest", **fast)
     zero = root / "zero.jaxexport"
     info = {"task": "harvest", "task_config": dataclasses.asdict(registry.make_config("harvest", **fast))}
-    export_policy(lambda obs: obs[:, :env.action_size] * 0.0, env.observation_size, zero, info)
+    def zero_policy(obs):
+        return obs[:, :env.action_size] * 0.0
+
+    export_policy(zero_policy, env.observation_size, zero, info)
     reweighted = root / "reweighted.jaxexport"
     info["task_config"].update(k_t=0.6, r_c=10.0)
-    export_policy(lambda obs: obs[:, :env.action_size] * 0.0, env.observation_size, reweighted, info)
+    export_policy(zero_policy, env.observation_size, reweighted, info)
     out = root / "runs" / "eval" / "harvest_table.json"
     out.parent.mkdir(parents=True)
     out.write_text(json.dumps({"rows": {"osc_rl": {"score": 1.0}}}))
     with pytest.MonkeyPatch.context() as patch:
         patch.chdir(root)
-        cli.evaluate("harvest", policy=("osc", "gravity", f"zero={zero}", f"reweighted={reweighted}"), episodes=4, override=FAST)
+        cli.evaluate("harvest", policy=("osc", "gravity", f"zero={zero}", f"reweighted={reweighted}"),
+                     episodes=4, override=FAST)
     return root, json.loads(out.read_text())
 
 
