@@ -200,9 +200,10 @@ def train_run(run_dir: RunDir, spec: RunSpec | None = None, resume: bool = False
     ``eval_every`` chunks (0: never) and after the last one, the chunk's row gets the
     deterministic policy's evaluation (``evaluate_seeds``; its time counts in the wall
     clock), and the last one picks the exported seed. The run stops early, as if that chunk
-    were its last, after the first chunk past which one more of the same length would end
-    more than ``time_limit_s`` seconds after this call began (compilation included); a
-    resume continues it. ``on_chunk(done, total, rows)`` is called after every chunk with
+    were its last, after the first chunk past which one more would end more than
+    ``time_limit_s`` seconds after this call began (compilation included; a chunk's
+    evaluation, log and checkpoint count in its length: ``stops_before_next``); a resume
+    continues it. ``on_chunk(done, total, rows)`` is called after every chunk with
     its JSON rows, ``on_compiled(seconds)`` once the programs are compiled (for progress
     display).
     The summary (also ``RUN_DIR/summary.json``): per-seed ``eval_return``, the ``best_seed``
@@ -239,7 +240,7 @@ def _run_chunks(run_dir: RunDir, spec: RunSpec, compiled: Compiled, mgr, resume:
     done, state, wall_before = _start(run_dir, spec, compiled, mgr, resume)
     log = MetricsLog(run_dir.metrics, run_dir.tensorboard, spec.seeds, keep_chunks=done)
     wall = lambda: wall_before + time.perf_counter() - start  # noqa: E731
-    last_saved, row, stop = done, None, False
+    last_saved, row, stop, cycle_s = done, None, False, 0.0
     best_score = best_eval_score(run_dir) if resume else -math.inf
     try:
         for chunk in range(done, len(compiled.lengths)):
@@ -250,8 +251,7 @@ def _run_chunks(run_dir: RunDir, spec: RunSpec, compiled: Compiled, mgr, resume:
             row = jax.device_get(row)
             check_finite(row, chunk, last_saved, run_dir)
             state = new_state
-            now = time.perf_counter()
-            stop = not last and now + (now - began) > deadline  # one more such chunk would end past it
+            stop = not last and stops_before_next(began, time.perf_counter(), cycle_s, deadline)
             if last or stop or (eval_every and (chunk + 1) % eval_every == 0):
                 row.update(evaluate_seeds(spec, compiled, state))
                 best_score = export_if_best(run_dir, spec, compiled.env, state, row, chunk, last, wall(), best_score)
@@ -263,9 +263,21 @@ def _run_chunks(run_dir: RunDir, spec: RunSpec, compiled: Compiled, mgr, resume:
                 on_chunk(chunk + 1, len(compiled.lengths), rows)
             if stop:
                 break
+            cycle_s = time.perf_counter() - began
     finally:
         log.close()
     return state, wall_before, row, stop
+
+
+
+def stops_before_next(began: float, computed: float, cycle_s: float, deadline: float) -> bool:
+    """Whether the run should end with the chunk that began at ``began`` and was computed by
+    ``computed`` (``time.perf_counter`` s): its whole cycle (computation, evaluation, log,
+    checkpoint), taken as long as the last one, ``cycle_s`` (0 before the first; never
+    shorter than this chunk's computation), and one more such cycle would end past
+    ``deadline``."""
+    cycle = max(computed - began, cycle_s)
+    return began + 2 * cycle > deadline
 
 
 def finish(run_dir: RunDir, spec: RunSpec, compiled: Compiled, state: Any, wall_clock_s: float,

@@ -112,6 +112,20 @@ def test_a_time_limit_stops_at_a_chunk_and_a_resume_finishes_the_run(sac_runs, t
         np.testing.assert_array_equal(a, b)
 
 
+
+def test_the_time_limit_counts_a_chunks_evaluation_and_checkpoint():
+    """Hand-worked, --time-limit-s 380 and 37 s cycles of which 34 s compute the chunk: the
+    chunk that began at 311 s (computed at 345 s) ends its cycle near 348 s and one more
+    near 385 s, past the limit, so it is the last; counting the computation alone (345 +
+    34 = 379 s) would run that one more and end 5 s late. The chunk before it (began 274
+    s) is not the last, and a chunk slower than the last cycle counts as it ran."""
+    assert trainer.stops_before_next(311.0, 345.0, 37.0, 380.0)
+    assert not trainer.stops_before_next(274.0, 308.0, 37.0, 380.0)
+    assert trainer.stops_before_next(300.0, 345.0, 37.0, 380.0)  # 45 s: 300 + 2 * 45 = 390 s
+    assert not trainer.stops_before_next(0.0, 1.0, 0.0, 2.0)  # first chunk: 1 s each, two end at 2 s
+    assert trainer.stops_before_next(0.0, 1.0, 0.0, 1.9)
+
+
 def test_cli_rejects_a_time_limit_that_is_not_positive():
     with pytest.raises(SystemExit, match="--time-limit-s must be > 0 seconds, got 0"):
         cli.train("point_reach", time_limit_s=0)
