@@ -269,7 +269,6 @@ def _run_chunks(run_dir: RunDir, spec: RunSpec, compiled: Compiled, mgr, resume:
     return state, wall_before, row, stop
 
 
-
 def stops_before_next(began: float, computed: float, cycle_s: float, deadline: float) -> bool:
     """Whether the run should end with the chunk that began at ``began`` and was computed by
     ``computed`` (``time.perf_counter`` s): its whole cycle (computation, evaluation, log,

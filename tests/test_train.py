@@ -112,7 +112,6 @@ def test_a_time_limit_stops_at_a_chunk_and_a_resume_finishes_the_run(sac_runs, t
         np.testing.assert_array_equal(a, b)
 
 
-
 def test_the_time_limit_counts_a_chunks_evaluation_and_checkpoint():
     """Hand-worked, --time-limit-s 380 and 37 s cycles of which 34 s compute the chunk: the
     chunk that began at 311 s (computed at 345 s) ends its cycle near 348 s and one more
