@@ -19,12 +19,17 @@ therefore one unbatched env without a time limit of its own, in brax's terms:
 
 brax's ``AutoResetWrapper`` restarts each env from that env's *first* state, so in brax's
 training each of the ``num_envs`` envs replays one layout (its evaluation resets with fresh
-keys); our ``AutoReset`` draws a new episode each time. That is brax's design, kept as is.
+keys); our ``AutoReset`` draws a new episode each time. That is brax's default, kept as is;
+``wrap_fresh_episodes``, given to a brax trainer as its ``wrap_env_fn``, restarts each env
+from a new episode instead, as ours do.
 """
 
 import jax
+import jax.numpy as jnp
 from brax.envs.base import Env as BraxEnv
 from brax.envs.base import State as BraxState
+from brax.envs.base import Wrapper
+from brax.envs.wrappers.training import EpisodeWrapper, VmapWrapper
 
 from mjx_harvest.env import Env, State
 
@@ -72,3 +77,38 @@ class BraxAdapter(BraxEnv):
         """brax's name for the physics pipeline; our tasks run their own (MJX or pure JAX),
         and brax's trainers do not read it."""
         return "mjx"
+
+
+class FreshAutoResetWrapper(Wrapper):
+    """brax's ``AutoResetWrapper``, except that an env whose episode is done restarts from a
+    new episode, drawn with that env's own PRNG key (``info['reset_key']`` [batch, 2], split
+    at every step), rather than from the first state it was reset to."""
+
+    def reset(self, rng: jax.Array) -> BraxState:
+        """``rng`` [batch, 2]: one key per env."""
+        state = self.env.reset(rng)
+        return state.replace(info={**state.info, "reset_key": rng})
+
+    def step(self, state: BraxState, action: jax.Array) -> BraxState:
+        info = dict(state.info)
+        if "steps" in info:
+            info["steps"] = jnp.where(state.done, jnp.zeros_like(info["steps"]), info["steps"])
+        state = self.env.step(state.replace(done=jnp.zeros_like(state.done), info=info), action)
+        keys = jax.vmap(jax.random.split)(state.info["reset_key"])  # [batch, 2, 2]
+        fresh = self.env.reset(keys[:, 0])
+
+        def where_done(new: jax.Array, old: jax.Array) -> jax.Array:
+            return jnp.where(jnp.reshape(state.done, state.done.shape + (1,) * (old.ndim - 1)), new, old)
+
+        return state.replace(pipeline_state=jax.tree.map(where_done, fresh.pipeline_state, state.pipeline_state),
+                             obs=jax.tree.map(where_done, fresh.obs, state.obs),
+                             info={**state.info, "reset_key": keys[:, 1]})
+
+
+def wrap_fresh_episodes(env: BraxEnv, episode_length: int = 1000, action_repeat: int = 1,
+                        randomization_fn=None) -> Wrapper:
+    """``brax.envs.training.wrap`` with ``FreshAutoResetWrapper`` in place of its
+    ``AutoResetWrapper``: pass it to brax's trainers as ``wrap_env_fn``."""
+    if randomization_fn is not None:
+        raise ValueError("wrap_fresh_episodes does not randomise the system: leave randomization_fn unset")
+    return FreshAutoResetWrapper(EpisodeWrapper(VmapWrapper(env), episode_length, action_repeat))

@@ -14,7 +14,13 @@ and the same number of deterministic evaluation episodes:
   each chunk the compiled evaluation plays the deterministic policy.
 - brax: ``brax.training.agents.<algo>.train.train`` on ``brax_adapter.BraxAdapter(env)``,
   ``num_evals`` set so that one epoch is one evaluation interval, ``deterministic_eval``
-  on; its ``progress_fn`` records each evaluation.
+  on; its ``progress_fn`` records each evaluation. Two of brax's own choices can be set to
+  ours (``BraxOptions``): ``--brax-start ours`` gives brax's PPO our initial policy (a
+  Gaussian with a state-independent log std of ``init_log_std`` and a mean layer scaled
+  as ours, where brax's own is a tanh-Gaussian of state-dependent spread about 0.69 around
+  a random mean), and ``--brax-resets fresh`` restarts each of its training envs from a
+  new episode where brax's ``AutoResetWrapper`` replays the env's first one
+  (``brax_adapter.wrap_fresh_episodes``).
 
 A run stops at the first evaluation that reaches the target (``--target-metric`` >=
 ``--target-threshold``, the metric being the mean over the evaluation episodes of the
@@ -61,8 +67,9 @@ from rich.console import Console  # noqa: E402
 from rich.table import Table  # noqa: E402
 
 import brax_compat  # noqa: E402
-from brax_adapter import BraxAdapter  # noqa: E402
+from brax_adapter import BraxAdapter, wrap_fresh_episodes  # noqa: E402
 from mjx_harvest import train_presets  # noqa: E402
+from mjx_harvest.agents.ppo.networks import MEAN_INIT_SCALE  # noqa: E402
 from mjx_harvest.algorithms import get_algorithm  # noqa: E402
 from mjx_harvest.env import Env  # noqa: E402
 from mjx_harvest.overrides import parse_overrides  # noqa: E402
@@ -160,22 +167,61 @@ class Run:
                 "env_steps_per_s": self.env_steps_per_s, "curve": self.curve}
 
 
-def brax_sac_settings(config) -> dict:
+@dataclasses.dataclass(frozen=True)
+class BraxOptions:
+    """Where brax's trainer follows its own design or ours, beyond the mapped learner settings.
+
+    ``start``: PPO's initial policy, brax's own (``brax``) or ours (``ours``, PPO only).
+    ``resets``: a training env whose episode ended restarts from its ``first_state`` (brax's
+    ``AutoResetWrapper``) or from a ``fresh`` episode, as ours do.
+    """
+
+    start: Literal["brax", "ours"] = "brax"
+    resets: Literal["first_state", "fresh"] = "first_state"
+
+
+def brax_sac_settings(config, options: BraxOptions) -> dict:
     """brax SAC's ``train`` arguments for our ``SACConfig`` (not mapped: gradient clipping,
     the initial temperature, which brax fixes at 1, ``n_step``: brax's targets are
-    one-step, and ``noise_correlation``: brax explores with white noise)."""
+    one-step, ``noise_correlation``: brax explores with white noise, and the initial
+    policy: brax's SAC networks take no initialisation of the mean layer)."""
+    if options.start != "brax":
+        raise SystemExit("--brax-start ours maps PPO's initial policy only; brax's SAC starts with its own")
     return dict(num_envs=config.num_envs, num_timesteps=config.total_env_steps, learning_rate=config.learning_rate,
                 discounting=config.gamma, tau=config.tau, batch_size=config.batch_size,
                 grad_updates_per_step=config.updates_per_step, min_replay_size=config.learning_starts,
                 max_replay_size=config.buffer_size, normalize_observations=config.normalize_obs,
-                reward_scaling=config.reward_scale, network={"hidden_layer_sizes": tuple(config.hidden)})
+                reward_scaling=config.reward_scale, network={"hidden_layer_sizes": tuple(config.hidden)},
+                episode_resets=options.resets)
 
 
-def brax_ppo_settings(config) -> dict:
+def brax_ppo_start(config, options: BraxOptions) -> dict:
+    """brax PPO's network arguments for the initial policy ``options.start`` names: {} for
+    brax's own; for ours, a Gaussian (actions clipped by the env, as ours are) with a
+    state-independent std of exp(``init_log_std``) and the mean's last layer initialised at
+    our scale (``mean_init_scale``, turned into brax's initialiser by ``brax_network_kwargs``)."""
+    if options.start == "brax":
+        return {}
+    return {"distribution_type": "normal", "noise_std_type": "log", "init_noise_std": math.exp(config.init_log_std),
+            "mean_init_scale": MEAN_INIT_SCALE}
+
+
+def brax_network_kwargs(network: dict) -> dict:
+    """``network`` (JSON-friendly, as recorded) as brax's network factory's arguments:
+    ``mean_init_scale`` becomes the mean layer's initialiser, our ``MLP``'s last layer's."""
+    kwargs = {k: v for k, v in network.items() if k != "mean_init_scale"}
+    if "mean_init_scale" in network:
+        kwargs.update(mean_kernel_init_fn=jax.nn.initializers.variance_scaling,
+                      mean_kernel_init_kwargs={"scale": network["mean_init_scale"], "mode": "fan_avg",
+                                               "distribution": "uniform"})
+    return kwargs
+
+
+def brax_ppo_settings(config, options: BraxOptions) -> dict:
     """brax PPO's ``train`` arguments for our ``PPOConfig``: a train step of ``num_envs *
     unroll_length`` env steps in ``num_minibatches`` minibatches (brax's ``batch_size`` is
-    envs per minibatch) over ``update_epochs`` epochs (not mapped: value clipping and the
-    initial log std)."""
+    envs per minibatch) over ``update_epochs`` epochs, the initial policy as
+    ``brax_ppo_start`` says (not mapped: value clipping)."""
     if config.num_envs % config.num_minibatches:
         raise ValueError(f"brax PPO needs num_envs ({config.num_envs}) divisible by num_minibatches "
                          f"({config.num_minibatches})")
@@ -187,7 +233,8 @@ def brax_ppo_settings(config) -> dict:
                 batch_size=config.num_envs // config.num_minibatches, num_minibatches=config.num_minibatches,
                 num_updates_per_batch=config.update_epochs,
                 network={"policy_hidden_layer_sizes": tuple(config.hidden),
-                         "value_hidden_layer_sizes": tuple(config.hidden)})
+                         "value_hidden_layer_sizes": tuple(config.hidden), **brax_ppo_start(config, options)},
+                episode_resets=options.resets)
 
 
 class Bridge(NamedTuple):
@@ -195,7 +242,7 @@ class Bridge(NamedTuple):
 
     train_step_env_steps: Callable[[Any], int]  # env steps of one of our train steps
     warmup_env_steps: Callable[[Any], int]  # random-action env steps before learning
-    brax_settings: Callable[[Any], dict]
+    brax_settings: Callable[[Any, BraxOptions], dict]
     brax_train: Callable[..., Any]
     brax_networks: Callable[..., Any]
 
@@ -240,22 +287,24 @@ def brax_num_evals(algo: str, config) -> int:
     return 1 + max(1, round((config.total_env_steps - prefill) / chunk_env_steps))
 
 
-def train_brax(env: Env, algo: str, config, progress_fn: Callable[[int, dict], None], seed: int) -> None:
+def train_brax(env: Env, algo: str, config, progress_fn: Callable[[int, dict], None], seed: int,
+               options: BraxOptions = BraxOptions()) -> None:
     """brax's trainer of ``algo`` on ``BraxAdapter(env)`` with ``config`` translated
-    (``Bridge.brax_settings``), evaluating ``config.eval_episodes`` deterministic episodes
-    after every epoch of one chunk's env steps and reporting to ``progress_fn(env_steps,
-    metrics)``."""
+    (``Bridge.brax_settings``, ``options`` applied), evaluating ``config.eval_episodes``
+    deterministic episodes after every epoch of one chunk's env steps and reporting to
+    ``progress_fn(env_steps, metrics)``."""
     bridge = BRIDGES[algo]
-    settings = bridge.brax_settings(config)
-    network = settings.pop("network")
+    settings = bridge.brax_settings(config, options)
+    network = brax_network_kwargs(settings.pop("network"))
+    wrap_env_fn = wrap_fresh_episodes if settings.pop("episode_resets") == "fresh" else None
     adapter = BraxAdapter(env)
     bridge.brax_train(environment=adapter, episode_length=adapter.episode_length,
                       num_evals=brax_num_evals(algo, config), num_eval_envs=config.eval_episodes,
-                      deterministic_eval=True, seed=seed, progress_fn=progress_fn,
+                      deterministic_eval=True, seed=seed, progress_fn=progress_fn, wrap_env_fn=wrap_env_fn,
                       network_factory=functools.partial(bridge.brax_networks, **network), **settings)
 
 
-def run_brax(env: Env, algo: str, run: Run, config, seed: int) -> Run:
+def run_brax(env: Env, algo: str, run: Run, config, seed: int, options: BraxOptions) -> Run:
     """brax's trainer (``train_brax``), stopped from its ``progress_fn`` as ``run`` says."""
     start = time.perf_counter()
 
@@ -265,7 +314,7 @@ def run_brax(env: Env, algo: str, run: Run, config, seed: int) -> Run:
             raise _Stop
 
     try:
-        train_brax(env, algo, config, progress, seed)
+        train_brax(env, algo, config, progress, seed, options)
     except _Stop:
         pass
     return run
@@ -293,20 +342,23 @@ def learner_config(task: str, algo: str, overrides: dict, eval_every_env_steps: 
 
 
 def new_run(spec: RunSpec, trainer: str, overrides: dict, target: Target, budget_s: float,
-            on_record: Callable[[Run], None]) -> Run:
-    """The not yet started ``Run`` of ``trainer`` with ``spec``'s learner config."""
+            on_record: Callable[[Run], None], options: BraxOptions = BraxOptions()) -> Run:
+    """The not yet started ``Run`` of ``trainer`` with ``spec``'s learner config (and, for
+    brax, ``options``)."""
     algo, config = spec.algo, spec.algo_config
     bridge = BRIDGES[algo]
     return Run(trainer=trainer, algo=algo, overrides=overrides, config=dataclasses.asdict(config), target=target,
                budget_s=budget_s, warmup_env_steps=bridge.warmup_env_steps(config),
-               brax_settings=bridge.brax_settings(config) if trainer == "brax" else None, on_record=on_record)
+               brax_settings=bridge.brax_settings(config, options) if trainer == "brax" else None,
+               on_record=on_record)
 
 
-def measure(env: Env, spec: RunSpec, run: Run) -> Run:
-    """Trains ``run``'s trainer with ``spec``'s learner config on ``env`` (``spec``'s task)."""
+def measure(env: Env, spec: RunSpec, run: Run, options: BraxOptions = BraxOptions()) -> Run:
+    """Trains ``run``'s trainer with ``spec``'s learner config on ``env`` (``spec``'s task;
+    brax with ``options``)."""
     if run.trainer == "ours":
         return run_ours(spec, run).finish()
-    return run_brax(env, spec.algo, run, spec.algo_config, spec.seed).finish()
+    return run_brax(env, spec.algo, run, spec.algo_config, spec.seed, options).finish()
 
 
 def best_run(runs: list[Run]) -> Run:
@@ -385,7 +437,8 @@ def main(task: str = "harvest", algos: tuple[Literal["sac", "ppo"], ...] = ALGOS
          trainers: tuple[Literal["ours", "brax"], ...] = TRAINERS, num_envs: int | None = None,
          budget_s: float = 90.0, sweep: tuple[str, ...] = (), eval_every_env_steps: int = 20_480,
          eval_episodes: int | None = None, target_metric: str = "success", target_threshold: float = 0.98,
-         task_override: tuple[str, ...] = (), seed: int = 0,
+         task_override: tuple[str, ...] = (), seed: int = 0, brax_start: Literal["brax", "ours"] = "brax",
+         brax_resets: Literal["first_state", "fresh"] = "first_state",
          out: Path = Path("benchmarks/results/trainer_vs_brax.json")) -> None:
     """Runs ours and brax's trainer for every algorithm and sweep setting; writes ``out``.
 
@@ -405,6 +458,9 @@ def main(task: str = "harvest", algos: tuple[Literal["sac", "ppo"], ...] = ALGOS
       target_threshold: the target's threshold.
       task_override: task config overrides as key=value (e.g. control_dt_s=0.1 for a quick test).
       seed: PRNG seed of every run.
+      brax_start: brax PPO's initial policy: brax's own, or ours (``BraxOptions``).
+      brax_resets: brax's training envs restart from their first episode (brax's way) or a
+        fresh one (ours).
       out: the results JSON.
     """
     brax_compat.install()
@@ -416,6 +472,7 @@ def main(task: str = "harvest", algos: tuple[Literal["sac", "ppo"], ...] = ALGOS
         raise SystemExit(f"--target-metric must be score or one of {task}'s metrics {sorted(metrics)}, "
                          f"got {target_metric!r}")
     target = Target(target_metric, target_threshold)
+    options = BraxOptions(brax_start, brax_resets)
     fixed = {k: v for k, v in (("num_envs", num_envs), ("eval_episodes", eval_episodes)) if v is not None}
     header = {"task": task, "task_overrides": task_overrides, "target": dataclasses.asdict(target),
               "budget_s": budget_s, "eval_every_env_steps": eval_every_env_steps}
@@ -438,8 +495,8 @@ def main(task: str = "harvest", algos: tuple[Literal["sac", "ppo"], ...] = ALGOS
                 config = learner_config(task, algo, {**overrides, **fixed}, eval_every_env_steps)
                 spec = RunSpec(task=task, task_config=env.config, algo=algo, algo_config=config, seeds=1, seed=seed)
                 for trainer in trainers:
-                    runs.append(new_run(spec, trainer, overrides, target, budget_s, show_and_write))
-                    measure(env, spec, runs[-1])
+                    runs.append(new_run(spec, trainer, overrides, target, budget_s, show_and_write, options))
+                    measure(env, spec, runs[-1], options)
                     console.print(f"{algo} {trainer} {overrides or 'preset'}: stopped at {runs[-1].stopped}, best "
                                   f"{runs[-1].best_value:.3f}, time to target {runs[-1].time_to_target_s}, "
                                   f"env steps/s {runs[-1].env_steps_per_s}")

@@ -1,6 +1,7 @@
 """The brax adapter and the ours-vs-brax benchmark (benchmarks/): the adapter steps as our
-env does, brax's wrappers end episodes where ours do, brax's PPO trains on it, the jax shim
-matches jax's own function, and the benchmark's main runs end to end on point_reach."""
+env does, brax's wrappers end episodes where ours do, fresh resets draw new episodes, brax's
+PPO trains on it (from its own initial policy or ours), the jax shim matches jax's own
+function, and the benchmark's main runs end to end on point_reach."""
 
 import json
 import sys
@@ -13,26 +14,30 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 from brax.envs.wrappers.training import wrap as brax_wrap
+from brax.training.agents.ppo import networks as brax_ppo_networks
 
 import mjx_harvest
 from mjx_harvest.agents.ppo import PPOConfig
+from mjx_harvest.agents.ppo.networks import GaussianPolicy
 from mjx_harvest.wrappers import AutoReset, Batched
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 import brax_compat  # noqa: E402
 import trainer_vs_brax  # noqa: E402
-from brax_adapter import BraxAdapter  # noqa: E402
+from brax_adapter import BraxAdapter, wrap_fresh_episodes  # noqa: E402
 from trigger_env import TriggerConfig, TriggerEnv  # noqa: E402
 
 
-def test_brax_wrappers_end_episodes_where_ours_do():
+@pytest.mark.parametrize("wrap", [brax_wrap, wrap_fresh_episodes])
+def test_brax_wrappers_end_episodes_where_ours_do(wrap):
     """Time limit at step 3, a termination at step 1 of episode 2, and one in the last step
-    of episode 3 (no truncation): hand-worked done and truncation, equal to our AutoReset's."""
+    of episode 3 (no truncation): hand-worked done and truncation, equal to our AutoReset's,
+    with brax's resets and with fresh ones."""
     env = TriggerEnv(TriggerConfig())
     actions = jnp.array([0, 0, 0, 1, 0, 0, 1, 0], jnp.float32)[:, None, None]  # [T, batch 1, act 1]
     expected_done = [0, 0, 1, 1, 0, 0, 1, 0]
     expected_truncation = [0, 0, 1, 0, 0, 0, 0, 0]
-    brax_env = brax_wrap(BraxAdapter(env), episode_length=env.episode_length)
+    brax_env = wrap(BraxAdapter(env), episode_length=env.episode_length)
     ours = Batched(AutoReset(env), 1)
     key = jax.random.PRNGKey(0)
     brax_state, our_state = brax_env.reset(key[None]), ours.reset(key)
@@ -64,6 +69,58 @@ def test_adapter_reset_and_step_equal_our_env():
         np.testing.assert_array_equal(theirs.metrics["distance_m"], ours.metrics["distance_m"])
 
 
+def test_fresh_resets_draw_a_new_episode_where_brax_replays_the_first():
+    """point_reach (a random target per episode), 2 envs, 3-step episodes: after the third
+    step brax's wrapper restarts each env at its first observation; the fresh one at the
+    episode that env's third split key draws, a new target; in between both step alike."""
+    env = mjx_harvest.make("point_reach", episode_steps=3)
+    adapter = BraxAdapter(env)
+    keys = jax.random.split(jax.random.PRNGKey(5), 2)
+    replayed, fresh = brax_wrap(adapter, episode_length=3), wrap_fresh_episodes(adapter, episode_length=3)
+    brax_state, fresh_state = replayed.reset(keys), fresh.reset(keys)
+    reset_key = keys
+    action = jnp.full((2, env.action_size), 0.3)
+    for step in range(3):
+        brax_state, fresh_state = replayed.step(brax_state, action), fresh.step(fresh_state, action)
+        new_key, reset_key = jnp.moveaxis(jax.vmap(jax.random.split)(reset_key), 1, 0)
+        if step < 2:
+            np.testing.assert_array_equal(fresh_state.obs, brax_state.obs)
+    assert fresh_state.done.tolist() == brax_state.done.tolist() == [1.0, 1.0]
+    first_obs = jax.vmap(adapter.reset)(keys).obs
+    np.testing.assert_array_equal(brax_state.obs, first_obs)
+    np.testing.assert_array_equal(fresh_state.obs, jax.vmap(adapter.reset)(new_key).obs)
+    assert np.all(np.abs(np.asarray(fresh_state.obs) - np.asarray(first_obs)).max(axis=1) > 1e-3)
+    np.testing.assert_array_equal(fresh_state.info["reset_key"], reset_key)
+
+
+def test_brax_ppo_can_start_from_our_initial_policy():
+    """With ``BraxOptions(start="ours")`` brax's policy network starts as ours: the std is
+    exp(init_log_std) in every state and dimension, and the mean is as near 0 as ours (the
+    same initialiser on its last layer), where brax's own start spreads about 0.69 around a
+    mean that varies about six times as much from state to state (0.30 against 0.054 here)."""
+    config = PPOConfig().validated(hidden=(64, 64), init_log_std=-1.5)
+    obs = jax.random.normal(jax.random.PRNGKey(1), (256, 6))
+
+    def brax_start(start):
+        settings = trainer_vs_brax.brax_ppo_settings(config, trainer_vs_brax.BraxOptions(start=start))
+        networks = brax_ppo_networks.make_ppo_networks(6, 3, **trainer_vs_brax.brax_network_kwargs(
+            settings["network"]))
+        params = networks.policy_network.init(jax.random.PRNGKey(2))
+        out = networks.policy_network.apply(None, params, obs)
+        return out if start == "ours" else jnp.split(out, 2, axis=-1)
+
+    loc, scale = brax_start("ours")
+    np.testing.assert_allclose(scale, np.full((256, 3), np.exp(-1.5)), rtol=1e-6)
+    ours = GaussianPolicy(hidden=(64, 64), action_size=3, init_log_std=-1.5)
+    our_mean, _ = ours.apply(ours.init(jax.random.PRNGKey(2), obs), obs)
+    assert 0.5 < float(jnp.std(loc) / jnp.std(our_mean)) < 2.0
+    brax_loc, brax_raw_scale = brax_start("brax")
+    assert float(jnp.std(brax_loc)) > 3 * float(jnp.std(loc))
+    assert float(jnp.std(jax.nn.softplus(brax_raw_scale))) > 0.01  # state-dependent
+    with pytest.raises(SystemExit, match="PPO's initial policy only"):
+        trainer_vs_brax.brax_sac_settings(config, trainer_vs_brax.BraxOptions(start="ours"))
+
+
 @pytest.fixture
 def shimmed():
     """brax's trainers with the shim in place of jax's function, as on jax >= 0.10 (and
@@ -73,14 +130,18 @@ def shimmed():
     del jax.device_put_replicated  # jax's own again, behind its module __getattr__
 
 
-def test_brax_ppo_trains_on_the_adapter_and_reports_our_metrics(shimmed):
+@pytest.mark.parametrize("options", [trainer_vs_brax.BraxOptions(),
+                                     trainer_vs_brax.BraxOptions(start="ours", resets="fresh")])
+def test_brax_ppo_trains_on_the_adapter_and_reports_our_metrics(shimmed, options):
     """brax's PPO through the benchmark's translation of our config: two epochs of one
-    train step (8 envs x 5 steps), evaluated before, between and after."""
+    train step (8 envs x 5 steps), evaluated before, between and after; brax's own way and
+    with our initial policy and fresh resets."""
     env = mjx_harvest.make("point_reach")
     config = PPOConfig().validated(num_envs=8, unroll_length=5, num_minibatches=2, update_epochs=1,
                                    total_env_steps=80, chunk_train_steps=1, hidden=(16,), eval_episodes=4)
     reports = []
-    trainer_vs_brax.train_brax(env, "ppo", config, lambda step, metrics: reports.append((step, metrics)), seed=0)
+    trainer_vs_brax.train_brax(env, "ppo", config, lambda step, metrics: reports.append((step, metrics)), seed=0,
+                               options=options)
     assert [step for step, _ in reports] == [0, 40, 80]
     for _, metrics in reports:
         assert metrics["eval/avg_episode_length"] == env.episode_length

@@ -23,6 +23,7 @@ from mjx_harvest.agents.set_encoder import encode_sets
 from mjx_harvest.env import ObservationSets
 
 LOG_2PI = math.log(2.0 * math.pi)
+MEAN_INIT_SCALE = 0.01  # the mean's last layer starts this small: the first actions are near 0
 
 
 class GaussianPolicy(nn.Module):
@@ -38,7 +39,7 @@ class GaussianPolicy(nn.Module):
     @nn.compact
     def __call__(self, obs: jax.Array) -> tuple[jax.Array, jax.Array]:
         x = encode_sets(obs, self.sets, self.set_width)
-        mean = MLP(self.hidden, self.action_size, final_scale=0.01)(x)
+        mean = MLP(self.hidden, self.action_size, final_scale=MEAN_INIT_SCALE)(x)
         log_std = self.param("log_std", nn.initializers.constant(self.init_log_std), (self.action_size,))
         return mean, log_std
 
