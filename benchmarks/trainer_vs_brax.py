@@ -370,8 +370,8 @@ def best_run(runs: list[Run]) -> Run:
 
 
 def algo_summary(runs: list[Run], target: Target) -> dict:
-    """The issue's per-algorithm entry: each trainer's best run, and a note where one did
-    not reach the target."""
+    """The issue's per-algorithm entry: each trainer's best run (brax's with the settings it
+    was given), and a note where one did not reach the target."""
     summary, notes = {}, []
     for trainer in TRAINERS:
         mine = [r for r in runs if r.trainer == trainer]
@@ -382,6 +382,8 @@ def algo_summary(runs: list[Run], target: Target) -> dict:
                         f"{trainer}_time_to_target_s": best.time_to_target_s,
                         f"{trainer}_best_{target.metric}": best.best_value,
                         f"{trainer}_overrides": best.overrides})
+        if trainer == "brax":
+            summary["brax_settings"] = best.brax_settings  # its translation of ours and BraxOptions
         if best.time_to_target_s is None:
             notes.append(f"{trainer} did not reach {target.metric} >= {target.threshold} in any of its "
                          f"{len(mine)} run(s) (budget {best.budget_s:g} s); its best was {best.best_value:.3f}")

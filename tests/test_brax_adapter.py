@@ -203,6 +203,7 @@ def test_main_runs_end_to_end_on_point_reach(shimmed, tmp_path):
     entry = result["sac"]
     assert entry["ours_time_to_target_s"] is None and entry["brax_time_to_target_s"] is None  # returns are < 0
     assert "brax did not reach" in entry["note"] and entry["num_envs"] == 8
+    assert entry["brax_settings"]["episode_resets"] == "first_state" and entry["brax_settings"]["num_envs"] == 8
     assert entry["measured"]["budget_s"] == 120.0 and entry["measured"]["commit"] == result["commit"]
     for trainer in ("ours", "brax"):
         assert entry[f"{trainer}_env_steps_per_s"] > 0 and entry[f"{trainer}_best_score"] < 0
