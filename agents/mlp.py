@@ -22,5 +22,9 @@ class MLP(nn.Module):
         act = getattr(nn, self.activation)
         for width in self.hidden:
             x = act(nn.Dense(width, kernel_init=nn.initializers.lecun_uniform())(x))
-        init = nn.initializers.variance_scaling(self.final_scale, "fan_avg", "uniform")
-        return nn.Dense(self.out, kernel_init=init)(x)
+        return nn.Dense(self.out, kernel_init=final_layer_init(self.final_scale))(x)
+
+
+def final_layer_init(scale: float) -> jax.nn.initializers.Initializer:
+    """The kernel initialiser of an ``MLP``'s last layer: variance ``scale`` / fan_avg, uniform."""
+    return nn.initializers.variance_scaling(scale, "fan_avg", "uniform")

@@ -69,6 +69,7 @@ from rich.table import Table  # noqa: E402
 import brax_compat  # noqa: E402
 from brax_adapter import BraxAdapter, wrap_fresh_episodes  # noqa: E402
 from mjx_harvest import train_presets  # noqa: E402
+from mjx_harvest.agents.mlp import final_layer_init  # noqa: E402
 from mjx_harvest.agents.ppo.networks import MEAN_INIT_SCALE  # noqa: E402
 from mjx_harvest.algorithms import get_algorithm  # noqa: E402
 from mjx_harvest.env import Env  # noqa: E402
@@ -211,9 +212,8 @@ def brax_network_kwargs(network: dict) -> dict:
     ``mean_init_scale`` becomes the mean layer's initialiser, our ``MLP``'s last layer's."""
     kwargs = {k: v for k, v in network.items() if k != "mean_init_scale"}
     if "mean_init_scale" in network:
-        kwargs.update(mean_kernel_init_fn=jax.nn.initializers.variance_scaling,
-                      mean_kernel_init_kwargs={"scale": network["mean_init_scale"], "mode": "fan_avg",
-                                               "distribution": "uniform"})
+        kwargs.update(mean_kernel_init_fn=final_layer_init,
+                      mean_kernel_init_kwargs={"scale": network["mean_init_scale"]})
     return kwargs
 
 
@@ -288,7 +288,7 @@ def brax_num_evals(algo: str, config) -> int:
 
 
 def train_brax(env: Env, algo: str, config, progress_fn: Callable[[int, dict], None], seed: int,
-               options: BraxOptions = BraxOptions()) -> None:
+               options: BraxOptions) -> None:
     """brax's trainer of ``algo`` on ``BraxAdapter(env)`` with ``config`` translated
     (``Bridge.brax_settings``, ``options`` applied), evaluating ``config.eval_episodes``
     deterministic episodes after every epoch of one chunk's env steps and reporting to
@@ -342,7 +342,7 @@ def learner_config(task: str, algo: str, overrides: dict, eval_every_env_steps: 
 
 
 def new_run(spec: RunSpec, trainer: str, overrides: dict, target: Target, budget_s: float,
-            on_record: Callable[[Run], None], options: BraxOptions = BraxOptions()) -> Run:
+            on_record: Callable[[Run], None], options: BraxOptions) -> Run:
     """The not yet started ``Run`` of ``trainer`` with ``spec``'s learner config (and, for
     brax, ``options``)."""
     algo, config = spec.algo, spec.algo_config
@@ -353,7 +353,7 @@ def new_run(spec: RunSpec, trainer: str, overrides: dict, target: Target, budget
                on_record=on_record)
 
 
-def measure(env: Env, spec: RunSpec, run: Run, options: BraxOptions = BraxOptions()) -> Run:
+def measure(env: Env, spec: RunSpec, run: Run, options: BraxOptions) -> Run:
     """Trains ``run``'s trainer with ``spec``'s learner config on ``env`` (``spec``'s task;
     brax with ``options``)."""
     if run.trainer == "ours":
