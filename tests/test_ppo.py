@@ -4,15 +4,16 @@ point_reach, no retracing of the chunk function, config checks, truncation bookk
 import jax
 import jax.numpy as jnp
 import numpy as np
+import optax
 import pytest
 from jax.scipy.stats import norm as scipy_norm
 
 import mjx_harvest
 from mjx_harvest.agents.ppo import PPOConfig, make_chunked, make_inference_fn, make_train, policy_params
-from mjx_harvest.agents.ppo.losses import clipped_surrogate, compute_gae, value_loss
+from mjx_harvest.agents.ppo.losses import clipped_surrogate, compute_gae, ppo_loss, value_loss
 from mjx_harvest.agents.ppo.networks import gaussian_entropy, gaussian_log_prob
-from mjx_harvest.agents.ppo.train import evaluate_policy, make_networks, rollout
-from mjx_harvest.agents.running_stats import update_stats
+from mjx_harvest.agents.ppo.train import evaluate_policy, make_networks, make_optimizer, rollout, update
+from mjx_harvest.agents.running_stats import normalize, update_stats
 from mjx_harvest.config import ConfigError
 
 # Learns point_reach on 2 cores in about 2 s per seed (200k env steps, 390 train steps); 10
@@ -158,6 +159,10 @@ def test_rollout_separates_truncation_from_termination():
     fresh_value = transitions.value[3]
     assert not np.allclose(transitions.next_value[2], fresh_value)
     np.testing.assert_allclose(transitions.next_value[:2], transitions.value[1:3], rtol=1e-5)
+    # next_obs is the observation each step led to: the next one acted on, but at the time
+    # limit the old episode's last, not the fresh episode's first.
+    np.testing.assert_array_equal(transitions.next_obs[:2], transitions.obs[1:3])
+    assert not np.allclose(transitions.next_obs[2], transitions.obs[3])
 
 
 def test_inference_fn_folds_in_normalisation(env):
@@ -185,3 +190,51 @@ def test_gaussian_log_prob_and_entropy_match_scipy():
     # Entropy of N(m, s^2) per axis: 0.5 log(2 pi e s^2).
     expected_entropy = sum(0.5 * np.log(2 * np.pi * np.e * np.exp(2 * ls)) for ls in (-0.5, 0.2))
     np.testing.assert_allclose(gaussian_entropy(log_std), expected_entropy, rtol=1e-6)
+
+
+def reference_update(config, networks, state, transitions):
+    """``update`` with one minibatch an epoch, written out as a loop: the statistics joined
+    before or after, the advantages of the acting values or of each epoch's value network."""
+    stats = update_stats(state.obs_stats, transitions.obs) if config.obs_stats_before_update else state.obs_stats
+    optimizer = make_optimizer(config)
+    params, opt_state = state.params, state.opt_state
+    flat = lambda x: x.reshape(config.batch_size, *x.shape[2:])  # noqa: E731
+    for _ in range(config.update_epochs):
+        values, next_values = transitions.value, transitions.next_value
+        if config.recompute_advantages:
+            values, next_values = (networks.value.apply(params.value, normalize(stats, o))
+                                   for o in (transitions.obs, transitions.next_obs))
+        advantages, returns = compute_gae(transitions.reward, values, next_values, transitions.termination,
+                                          transitions.truncation, config.gamma, config.gae_lambda)
+        batch = {"obs": flat(normalize(stats, transitions.obs)), "action": flat(transitions.action),
+                 "log_prob": flat(transitions.log_prob), "value": flat(transitions.value),
+                 "advantage": flat(advantages), "return": flat(returns)}
+        grads, _ = jax.grad(ppo_loss, has_aux=True)(params, networks, batch, config.clip_eps, config.value_clip,
+                                                    config.entropy_coef, config.value_coef)
+        updates, opt_state = optimizer.update(grads, opt_state, params)
+        params = optax.apply_updates(params, updates)
+    if not config.obs_stats_before_update:
+        stats = update_stats(stats, transitions.obs)
+    return params, stats
+
+
+@pytest.mark.parametrize("stats_first", [False, True])
+@pytest.mark.parametrize("recompute", [False, True])
+def test_update_orders_statistics_and_advantages_as_configured(env, stats_first, recompute):
+    config = PPOConfig().validated(**{**TINY, "num_minibatches": 1, "update_epochs": 3, "learning_rate": 1e-2,
+                                      "obs_stats_before_update": stats_first, "recompute_advantages": recompute})
+    networks = make_networks(config, env)
+    state, transitions = rollout(config, env, networks, make_chunked(config, env).init(jax.random.PRNGKey(0)))
+    updated, _ = jax.jit(update, static_argnums=(0, 1, 2))(config, networks, make_optimizer(config), state,
+                                                            transitions)
+    expected_params, expected_stats = reference_update(config, networks, state, transitions)
+    close = lambda a, b: np.testing.assert_allclose(a, b, rtol=2e-4, atol=1e-6)  # noqa: E731
+    jax.tree.map(close, updated.params, expected_params)
+    jax.tree.map(close, updated.obs_stats, expected_stats)
+    # Each setting changes the outcome: the other ordering, or the other advantages, do not match.
+    for other in (config.validated(obs_stats_before_update=not stats_first),
+                  config.validated(recompute_advantages=not recompute)):
+        other_params, _ = reference_update(other, networks, state, transitions)
+        differs = jax.tree.map(lambda a, b: not np.allclose(a, b, rtol=2e-4, atol=1e-6),
+                               updated.params.policy, other_params.policy)
+        assert any(jax.tree.leaves(differs))

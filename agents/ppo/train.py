@@ -62,6 +62,16 @@ class PPOConfig(TaskConfig):
     normalize_advantages: bool = True  # per minibatch
     total_env_steps: int = 100_000
     normalize_obs: bool = True
+    # beyond the papers: add each rollout to the observation statistics before its update, as
+    # brax's PPO does, rather than after. After, the first update sees observations normalised
+    # by the reset states' statistics alone (on harvest 30 to 67% of each joint feature
+    # clipped at 10 std), inputs unlike any it sees later. The update's ratios are taken
+    # against the stored log-probabilities of the acting policy either way.
+    obs_stats_before_update: bool = False
+    # beyond the papers: recompute the values, and with them the advantages and returns, with
+    # the value network at the start of every epoch (Andrychowicz et al. 2021, "What matters
+    # in on-policy RL?"); False: once, with the values of the acting network
+    recompute_advantages: bool = False
     hidden: tuple[int, ...] = (64, 64)  # widths of both the policy's and the value's hidden layers
     init_log_std: float = 0.0
     # beyond the papers: > 0 encodes each set of like items in the observation (harvest's
@@ -140,8 +150,9 @@ class Transition:
     """One rollout, arrays [T, B, ...].
 
     obs [T, B, obs] raw observation acted on; action [T, B, act] unclipped Gaussian sample;
-    log_prob [T, B] and value [T, B] of the acting policy; next_value [T, B] V(final_obs)
-    of the observation the step led to (before auto-reset); reward, termination,
+    log_prob [T, B] and value [T, B] of the acting policy; next_obs [T, B, obs] the raw
+    observation the step led to, before auto-reset (``final_obs``), and next_value [T, B]
+    its value; reward, termination,
     truncation [T, B]; episode_return [T, B] the return of the episode that ended at step t
     (meaningful where termination or truncation is 1).
     """
@@ -150,6 +161,7 @@ class Transition:
     action: jax.Array
     log_prob: jax.Array
     value: jax.Array
+    next_obs: jax.Array
     next_value: jax.Array
     reward: jax.Array
     termination: jax.Array
@@ -226,6 +238,7 @@ def _env_step(
         action=action,
         log_prob=gaussian_log_prob(mean, log_std, action),
         value=networks.value.apply(params.value, obs),
+        next_obs=next_state.info["final_obs"],
         next_value=next_value,
         reward=next_state.reward,
         termination=next_state.done * (1.0 - truncation),
@@ -272,8 +285,10 @@ def _minibatch_step(config: PPOConfig, networks: PPONetworks, optimizer, carry, 
     return (optax.apply_updates(params, updates), opt_state), metrics
 
 
-def _epoch(config: PPOConfig, networks: PPONetworks, optimizer, batch: dict[str, jax.Array], carry, key: jax.Array):
-    """One pass over ``batch`` [N, ...] in ``num_minibatches`` shuffled minibatches."""
+def _epoch(config: PPOConfig, networks: PPONetworks, optimizer, make_batch: Callable[[PPOParams], dict],
+           carry, key: jax.Array):
+    """One pass over ``make_batch(params)`` [N, ...] in ``num_minibatches`` shuffled minibatches."""
+    batch = make_batch(carry[0])
     permutation = jax.random.permutation(key, config.batch_size)
     shuffle = lambda x: x[permutation].reshape(config.num_minibatches, -1, *x.shape[1:])  # noqa: E731
     minibatches = jax.tree.map(shuffle, batch)
@@ -281,39 +296,60 @@ def _epoch(config: PPOConfig, networks: PPONetworks, optimizer, batch: dict[str,
     return jax.lax.scan(step, carry, minibatches)
 
 
-def update(
-    config: PPOConfig, networks: PPONetworks, optimizer, train_state: TrainState, transitions: Transition
-) -> tuple[TrainState, dict[str, jax.Array]]:
-    """GAE on the [T, B] rollout, then ``update_epochs`` x ``num_minibatches`` Adam steps.
+def sgd_batch(
+    config: PPOConfig, networks: PPONetworks, obs_stats: RunningStats, transitions: Transition,
+    value_params: Any = None,
+) -> dict[str, jax.Array]:
+    """The [N = T * B, ...] arrays ``ppo_loss`` takes, observations normalised by ``obs_stats``.
 
-    Observations are normalised with the statistics the rollout acted with; the statistics
-    are updated with the rollout's observations afterwards (``normalize_obs``), so the first
-    epoch starts at ratio 1. Metrics are means over all minibatch steps.
+    Advantages and returns are GAE of the acting values (``transitions.value`` and
+    ``next_value``) or, given ``value_params``, of that value network's values of
+    ``obs`` and ``next_obs``. ``value`` stays the acting one (for value clipping).
     """
+    values, next_values = transitions.value, transitions.next_value
+    if value_params is not None:
+        value = lambda obs: networks.value.apply(value_params, normalize(obs_stats, obs))  # noqa: E731
+        values, next_values = value(transitions.obs), value(transitions.next_obs)
     advantages, returns = compute_gae(
-        transitions.reward,
-        transitions.value,
-        transitions.next_value,
-        transitions.termination,
-        transitions.truncation,
-        config.gamma,
-        config.gae_lambda,
+        transitions.reward, values, next_values, transitions.termination, transitions.truncation,
+        config.gamma, config.gae_lambda,
     )
     batch = {
-        "obs": normalize(train_state.obs_stats, transitions.obs),
+        "obs": normalize(obs_stats, transitions.obs),
         "action": transitions.action,
         "log_prob": transitions.log_prob,
         "value": transitions.value,
         "advantage": advantages,
         "return": returns,
     }
-    batch = jax.tree.map(lambda x: x.reshape(config.batch_size, *x.shape[2:]), batch)
+    return jax.tree.map(lambda x: x.reshape(config.batch_size, *x.shape[2:]), batch)
+
+
+def update(
+    config: PPOConfig, networks: PPONetworks, optimizer, train_state: TrainState, transitions: Transition
+) -> tuple[TrainState, dict[str, jax.Array]]:
+    """GAE on the [T, B] rollout, then ``update_epochs`` x ``num_minibatches`` Adam steps.
+
+    With ``normalize_obs`` the rollout's observations join the statistics after the update,
+    so that its observations are normalised as the acting policy saw them and the first
+    epoch starts at ratio 1, or before it (``obs_stats_before_update``). The advantages are
+    taken once, or at every epoch's start (``recompute_advantages``; ``sgd_batch``).
+    Metrics are means over all minibatch steps.
+    """
+    stats_first = config.normalize_obs and config.obs_stats_before_update
+    stats_after = config.normalize_obs and not config.obs_stats_before_update
+    obs_stats = update_stats(train_state.obs_stats, transitions.obs) if stats_first else train_state.obs_stats
+    batch = functools.partial(sgd_batch, config, networks, obs_stats, transitions)
+    if config.recompute_advantages:
+        make_batch = lambda params: batch(params.value)  # noqa: E731
+    else:
+        fixed = batch()
+        make_batch = lambda params: fixed  # noqa: E731
     key, key_epochs = jax.random.split(train_state.key)
-    epoch = functools.partial(_epoch, config, networks, optimizer, batch)
+    epoch = functools.partial(_epoch, config, networks, optimizer, make_batch)
     carry = (train_state.params, train_state.opt_state)
     (params, opt_state), metrics = jax.lax.scan(epoch, carry, jax.random.split(key_epochs, config.update_epochs))
-    obs_stats = train_state.obs_stats
-    if config.normalize_obs:
+    if stats_after:
         obs_stats = update_stats(obs_stats, transitions.obs)
     train_state = train_state.replace(params=params, opt_state=opt_state, obs_stats=obs_stats, key=key)
     return train_state, jax.tree.map(jnp.mean, metrics)
