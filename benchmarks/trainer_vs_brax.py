@@ -25,7 +25,9 @@ and the same number of deterministic evaluation episodes:
 A run stops at the first evaluation that reaches the target (``--target-metric`` >=
 ``--target-threshold``, the metric being the mean over the evaluation episodes of the
 episode's summed metric: harvest's ``success`` >= 0.98 is a success rate of 98%, Table I's
-OSC+RL), when the next interval would end past ``--budget-s``, or at ``total_env_steps``.
+OSC+RL), when the next interval, as long as the last (from the evaluation before, brax's
+untrained one included, or from the run's start), would end past ``--budget-s``, or at
+``total_env_steps``.
 
 Measured per run:
 - ``time_to_target_s``: wall clock from the run's start, before anything is compiled, to
@@ -141,8 +143,10 @@ class Run:
         return [p for p in self.curve if p["train_s"] is not None]
 
     def _last_interval_s(self) -> float:
-        trained = self._trained()
-        return trained[-1]["wall_s"] - trained[-2]["wall_s"] if len(trained) >= 2 else 0.0
+        """Seconds from the evaluation before the last (brax's before training counts), or
+        from the run's start where there is none, to the last."""
+        earlier = self.curve[-2]["wall_s"] if len(self.curve) >= 2 else 0.0
+        return self.curve[-1]["wall_s"] - earlier
 
     @property
     def time_to_target_s(self) -> float | None:
