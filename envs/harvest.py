@@ -6,7 +6,8 @@ point within ``harvest_radius_m`` of the fruit's centre), on a collision of the 
 a branch, a leaf, the floor or itself, or after 10 s. With ``end_on_collision=False`` a
 collision does not end it, as in the paper ("Each episode ends after 10 seconds or when the
 robot harvests its objective"): the first contact is penalised and counted once, and the
-episode goes on, so one episode can count both a collision and a harvest.
+episode goes on, so one episode can count both a collision and a harvest. With
+``leaves_collide=False`` a leaf blocks the arm without its contact being a collision.
 
 Observation, 23 numbers: sin q (7), cos q (7), qdot (7) [rad/s], the distance from the tool
 point to the fruit [m], and the angle [rad] between the hand's pointing axis and the line
@@ -74,6 +75,11 @@ class HarvestConfig(TaskConfig):
     episode_s: float = 10.0
     null_space: bool = True
     end_on_collision: bool = True  # False: only a harvest or the time limit ends an episode
+    # False (beyond DESIGN.md's reading; the paper's r_c is for crashing "with itself or the
+    # environment" and does not say whether a leaf is one): a leaf still blocks the arm, its
+    # contacts push back, but touching it is no collision: not penalised, not counted, and it
+    # does not end the episode.
+    leaves_collide: bool = True
     coriolis: bool = False
     n_branches: int = 3
     n_leaves: int = 4
@@ -148,6 +154,8 @@ class HarvestEnv(MjxEnv):
         self.torque_limit_nm = np.asarray(self.mj_model.actuator_ctrlrange[:, 1])
         self.home_qpos = np.asarray(HOME_QPOS)
         self.geom_kinds = scene.geom_kinds(self.mj_model)
+        self.collision_kinds = np.array([config.leaves_collide or kind != "leaf" for kind in scene.COLLISION_KINDS],
+                                        np.float32)  # [len(COLLISION_KINDS)] 1 where a contact is a collision
         self.obstacle_bodies = np.array([mujoco.mj_name2id(self.mj_model, mujoco.mjtObj.mjOBJ_BODY, name)
                                          for name in scene.mocap_names(config.n_branches, config.n_leaves)[1:]])
 
@@ -293,7 +301,7 @@ class HarvestEnv(MjxEnv):
             live = (success + end_on_collision * collision) == 0
             data, tau = self._physics_step(data, x_des, tau_null, params)
             reached = jnp.linalg.norm(data.site_xpos[self.tcp_site] - fruit) < params.harvest_radius_m
-            touched = self._touched_kinds(data)
+            touched = self._touched_kinds(data) * self.collision_kinds
             crash = live * (1 - reached) * (1 - jnp.maximum(collided_before, collision))  # the first contact
             return (
                 data,

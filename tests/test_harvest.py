@@ -228,6 +228,22 @@ def test_without_end_on_collision_the_first_contact_is_penalised_once_and_a_harv
     assert float(harvested.metrics["collision"]) == 0
 
 
+def test_a_leaf_that_does_not_collide_still_blocks_the_arm_and_the_stem_still_collides(harvest_env):
+    c = harvest_env.config
+    env = mjx_harvest.make("harvest", leaves_collide=False, control_dt_s=c.control_dt_s, episode_s=c.episode_s)
+    reset, step = jax.jit(env.reset), jax.jit(env.step)
+    start = reset(jax.random.PRNGKey(4))
+    in_leaf = _with_obstacle_in_the_palm(env, start, 4)
+    assert _c_mujoco_touched_kinds(env, in_leaf) == {"leaf"}
+    after, free = step(in_leaf, jnp.zeros(10)), step(start, jnp.zeros(10))
+    assert float(after.metrics["collision"]) == 0 and float(after.metrics["collision_leaf"]) == 0
+    assert float(after.done) == 0 and float(after.reward) > -1.0
+    pushed = after.data.site_xpos[env.tcp_site] - free.data.site_xpos[env.tcp_site]
+    assert float(jnp.linalg.norm(pushed)) > 1e-3  # the leaf's contact moved the hand
+    in_stem = step(_with_obstacle_in_the_palm(env, start, 1), jnp.zeros(10))
+    assert float(in_stem.metrics["collision_stem"]) == 1 and float(in_stem.done) == 1
+
+
 def test_layouts_leave_the_start_pose_clear(harvest_env):
     states = jax.jit(Batched(harvest_env, 16).reset)(jax.random.PRNGKey(5))
     min_dist = np.asarray(states.data._impl.contact.dist).min(axis=1)
