@@ -154,8 +154,8 @@ class HarvestEnv(MjxEnv):
         self.torque_limit_nm = np.asarray(self.mj_model.actuator_ctrlrange[:, 1])
         self.home_qpos = np.asarray(HOME_QPOS)
         self.geom_kinds = scene.geom_kinds(self.mj_model)
-        self.collision_kinds = np.array([config.leaves_collide or kind != "leaf" for kind in scene.COLLISION_KINDS],
-                                        np.float32)  # [len(COLLISION_KINDS)] 1 where a contact is a collision
+        self.collision_mask = np.array([config.leaves_collide or kind != "leaf" for kind in scene.COLLISION_KINDS],
+                                       np.float32)  # [len(COLLISION_KINDS)] 1 where a contact is a collision
         self.obstacle_bodies = np.array([mujoco.mj_name2id(self.mj_model, mujoco.mjtObj.mjOBJ_BODY, name)
                                          for name in scene.mocap_names(config.n_branches, config.n_leaves)[1:]])
 
@@ -301,7 +301,7 @@ class HarvestEnv(MjxEnv):
             live = (success + end_on_collision * collision) == 0
             data, tau = self._physics_step(data, x_des, tau_null, params)
             reached = jnp.linalg.norm(data.site_xpos[self.tcp_site] - fruit) < params.harvest_radius_m
-            touched = self._touched_kinds(data) * self.collision_kinds
+            touched = self._touched_kinds(data) * self.collision_mask
             crash = live * (1 - reached) * (1 - jnp.maximum(collided_before, collision))  # the first contact
             return (
                 data,
