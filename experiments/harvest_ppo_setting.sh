@@ -6,6 +6,10 @@
 # it over EPISODES (1000) episodes of that setting as row ppo_ROW of TABLE, beside the OSC
 # as row osc_ROW unless OSC=0. A CPU smoke run: TRAIN_S=120 EPISODES=8.
 set -uo pipefail
+if [ $# -lt 2 ]; then
+  echo "usage: $0 ROW K=V ... (a row name and at least one task override, e.g. no_leaves n_leaves=0)" >&2
+  exit 2
+fi
 ROW=$1; shift
 RUNS=${RUNS:-runs}
 EPISODES=${EPISODES:-1000}
