@@ -254,8 +254,9 @@ class HarvestEnv(MjxEnv):
         rot = data.xmat[ids].reshape(len(ids), 3, 3)
         return jnp.concatenate([data.xpos[ids] - fruit_pos, rot[:, :, 0], rot[:, :, 2]], axis=1).ravel()
 
-    def _touched_kinds(self, data: mjx.Data) -> jax.Array:
-        """[len(COLLISION_KINDS)] 1 for each kind of penetrating contact in ``data``."""
+    def touched_kinds(self, data: mjx.Data) -> jax.Array:
+        """[len(COLLISION_KINDS)] 1 for each kind of penetrating contact in ``data``, counted
+        or not as a collision (a leaf with ``leaves_collide=False``)."""
         contact = data._impl.contact
         pair_kind = jnp.max(jnp.asarray(self.geom_kinds)[contact.geom], axis=-1)
         kinds = jnp.arange(len(scene.COLLISION_KINDS))
@@ -301,7 +302,7 @@ class HarvestEnv(MjxEnv):
             live = (success + end_on_collision * collision) == 0
             data, tau = self._physics_step(data, x_des, tau_null, params)
             reached = jnp.linalg.norm(data.site_xpos[self.tcp_site] - fruit) < params.harvest_radius_m
-            touched = self._touched_kinds(data) * self.collision_mask
+            touched = self.touched_kinds(data) * self.collision_mask
             crash = live * (1 - reached) * (1 - jnp.maximum(collided_before, collision))  # the first contact
             return (
                 data,

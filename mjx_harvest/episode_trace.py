@@ -25,20 +25,25 @@ from mjx_harvest.wrappers import Batched  # noqa: E402
 Policy = Callable[[State], jax.Array]
 
 
-def make_trace(env: Env, policy: Policy, num_episodes: int, steps: int
+Record = Callable[[State], dict[str, jax.Array]]
+
+
+def make_trace(env: Env, policy: Policy, num_episodes: int, steps: int, record: Record | None = None
                ) -> Callable[..., dict[str, jax.Array]]:
     """A pure ``trace(key, params=None)`` of the first ``steps`` agent steps of
     ``num_episodes`` episodes of bare ``env`` under the batched ``policy``.
 
-    Returns per-step arrays [steps, num_episodes]: ``reward`` and every metric the env
-    reports, each at the step it was reached; NaN in the steps after an episode's last.
+    Returns per-step arrays [steps, num_episodes]: ``reward``, every metric the env reports
+    and every quantity ``record`` (batched state -> {name: [num_episodes]}) reads from the
+    state after the step, each at the step it was reached; NaN in the steps after an
+    episode's last.
     """
     batched = Batched(env, num_episodes)
 
     def one_step(carry: tuple[State, jax.Array], _) -> tuple[tuple[State, jax.Array], dict[str, jax.Array]]:
         state, live = carry
         state = batched.step(state, policy(state))
-        row = {"reward": state.reward, **state.metrics}
+        row = {"reward": state.reward, **state.metrics, **(record(state) if record else {})}
         row = {k: jnp.where(live > 0, v, jnp.nan) for k, v in row.items()}
         return (state, live * (1.0 - state.done)), row
 

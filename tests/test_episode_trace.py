@@ -37,6 +37,18 @@ def test_trace_matches_a_loop_over_step_and_is_nan_after_each_episode():
     np.testing.assert_array_equal(episode_ends(trace), [1, 2, 3, 6])
 
 
+def test_trace_records_what_record_reads_from_each_steps_state():
+    """``record`` reads the obs's step count after each step: 1, 2, ... up to each
+    episode's last step (1, 2, 3 and 6), NaN after."""
+    env = TriggerEnv(TriggerConfig(episode_steps=6))
+    trace = jax.jit(make_trace(env, fire_on_schedule, 4, 8, record=lambda s: {"count": s.obs[:, 0]}))(
+        jax.random.PRNGKey(0))
+    count = np.asarray(trace["count"])
+    for episode, last in enumerate([1, 2, 3, 6]):
+        np.testing.assert_array_equal(count[:last, episode], np.arange(1, last + 1))
+        assert np.isnan(count[last:, episode]).all()
+
+
 def test_plot_writes_a_png_and_names_the_quantities_on_a_bad_one(tmp_path):
     env = TriggerEnv(TriggerConfig(episode_steps=6))
     trace = jax.device_get(jax.jit(make_trace(env, fire_on_schedule, 4, 8))(jax.random.PRNGKey(0)))

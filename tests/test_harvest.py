@@ -199,7 +199,7 @@ def test_broad_phase_keeps_every_kind_of_penetration(harvest_env, harvest_fns):
         full = mjx.forward(full_model, full_data.replace(
             qpos=crowded.qpos, mocap_pos=crowded.mocap_pos, mocap_quat=crowded.mocap_quat))
         scene = mjx.forward(harvest_env.model, crowded)
-        return (harvest_env._touched_kinds(scene), harvest_env._touched_kinds(full),
+        return (harvest_env.touched_kinds(scene), harvest_env.touched_kinds(full),
                 jnp.sum(full._impl.contact.dist < 0))
 
     found, expected, penetrating = jax.device_get(
