@@ -14,6 +14,10 @@ With the task's default action scales a nudge of 0.25 moves ``x_desired`` by 6 c
 ``tau_null`` by a quarter of its range per decision. Prints a table and writes
 ``benchmarks/results/harvest_near_misses.json``.
 
+Each std's pass also plays the nudged policy itself once on every layout (``nudged_policy``:
+the harvest table's fields), to tell whether the noise that rescues failures costs more
+harvests elsewhere than it gains.
+
     python benchmarks/harvest_near_misses.py --policy runs/harvest_ppo --episodes 128
 """
 
@@ -106,7 +110,9 @@ def main(policy: str, episodes: int = 128, trials: int = 32, noise_stds: tuple[f
     for std in noise_stds:
         with console.status(f"nudged pass, std {std}: {len(failed)} failed layouts x {trials} trials"):
             totals = jax.device_get(play(repeats, std)) if len(failed) else {"success": [], "collision": []}
-        passes[str(std)] = summarise_nudges(totals, failed, trials, episodes)
+        with console.status(f"the nudged policy, std {std}: {episodes} layouts once each"):
+            every = harvest_table.summarise(jax.device_get(play(keys, std)))
+        passes[str(std)] = {**summarise_nudges(totals, failed, trials, episodes), "nudged_policy": every}
     summary = {"deterministic": harvest_table.summarise(first), "failed_layouts": failed.tolist(),
                "nudged_by_std": passes, **any_nudge(passes, episodes)}
     write_json(out, {**provenance(), "policy": policy, "episodes": episodes, "trials": trials, "seed": seed,
@@ -126,8 +132,11 @@ def _print(console: Console, summary: dict, episodes: int, trials: int) -> None:
     console.print(f"deterministic: {summary['deterministic']['success_rate']:.1%} of {episodes} layouts")
     failed = len(summary["failed_layouts"])
     for std, p in passes.items():
+        every = p["nudged_policy"]
         console.print(f"std {std}: near misses {p['near_misses']} of {failed} failed; "
-                      f"best of {trials} trials {p['best_of_trials_success_rate']:.1%}")
+                      f"best of {trials} trials {p['best_of_trials_success_rate']:.1%}; the nudged policy on every "
+                      f"layout once: success {every['success_rate']:.1%}, collisions {every['collision_rate']:.1%}, "
+                      f"{every['energy_j']:.1f} J, {every['time_s']:.2f} s")
     console.print(f"any std: near misses {summary['near_misses_any_std']} of {failed} failed; "
                   f"best of {trials * len(passes)} trials {summary['best_of_all_trials_success_rate']:.1%}")
 
