@@ -15,7 +15,10 @@ from the tool point to the fruit. The paper (eq. 5) lists exactly these and coun
 keep every listed quantity, so 23 (``observation_size``). With ``observe_fruit=True`` (beyond
 the paper) 3 more: the vector from the tool point to the fruit [m, world frame], the other
 reading of eq. 5's "Cartesian distance", which tells the agent where the fruit is and not
-only how far. With ``observe_obstacles=True`` (beyond the paper, whose agent does not see
+only how far. With ``observe_time=True`` (beyond the paper) 1 more: the share of the
+episode gone, agent steps taken over the episode's agent steps, in [0, 1]; the paper's
+agent cannot tell a first moment at some pose from the tenth spent held there by a leaf it
+does not see. With ``observe_obstacles=True`` (beyond the paper, whose agent does not see
 the canopy) 9 more per branch and leaf, in ``harvest_scene.mocap_names`` order: its centre
 relative to the fruit [m] and its body's x and z axes (a branch is a capsule along z, a leaf
 a box thinnest along z).
@@ -96,6 +99,9 @@ class HarvestConfig(TaskConfig):
     broad_phase_pairs: int = 24
     observe_fruit: bool = False  # beyond the paper: the agent also sees the tool point's vector to the fruit
     observe_obstacles: bool = False  # beyond the paper: the agent also sees every branch and leaf
+    # beyond the paper: the agent also sees how much of the episode has gone, so that a
+    # deterministic policy held up where it cannot see why can act otherwise as time passes
+    observe_time: bool = False
     # -1: a new canopy around each episode's fruit. >= 0 (beyond the paper): the canopy this
     # seed draws, the same around every fruit, so a blind agent can learn where it is.
     canopy_seed: int = -1
@@ -165,8 +171,9 @@ class HarvestEnv(MjxEnv):
     @property
     def observation_size(self) -> int:
         fruit = 3 if self.config.observe_fruit else 0
+        clock = 1 if self.config.observe_time else 0
         seen = OBSTACLE_FEATURES * len(self.obstacle_bodies) if self.config.observe_obstacles else 0
-        return 3 * NUM_JOINTS + 2 + fruit + seen
+        return 3 * NUM_JOINTS + 2 + fruit + clock + seen
 
     @property
     def observation_sets(self) -> ObservationSets:
@@ -192,7 +199,7 @@ class HarvestEnv(MjxEnv):
                 "truncated": zero, "collided": zero}
         metrics = {"time_s": zero, "energy_j": zero, "collision": zero, "success": zero,
                    "nan_action": zero, **self._collision_kinds(jnp.zeros(len(scene.COLLISION_KINDS)))}
-        return State(data=data, obs=self._observe(data, layout.fruit_pos), reward=zero,
+        return State(data=data, obs=self._observe(data, layout.fruit_pos, info["steps"]), reward=zero,
                      done=zero, metrics=metrics, info=info, params=params)
 
     def _sample_layout(self, key: jax.Array) -> scene.Layout:
@@ -236,7 +243,8 @@ class HarvestEnv(MjxEnv):
         _, _, layout, data = jax.lax.while_loop(cond, body, (jnp.zeros((), jnp.int32), key, placeholder, blank))
         return layout, data
 
-    def _observe(self, data: mjx.Data, fruit_pos: jax.Array) -> jax.Array:
+    def _observe(self, data: mjx.Data, fruit_pos: jax.Array, steps: jax.Array) -> jax.Array:
+        """[observation_size] the observation of ``data`` after ``steps`` agent steps."""
         q, qd = data.qpos[:NUM_JOINTS], data.qvel[:NUM_JOINTS]
         tcp = data.site_xpos[self.tcp_site]
         to_fruit = fruit_pos - tcp
@@ -244,8 +252,9 @@ class HarvestEnv(MjxEnv):
         angle = jnp.arctan2(jnp.linalg.norm(jnp.cross(pointing, to_fruit)), pointing @ to_fruit)
         paper = [jnp.sin(q), jnp.cos(q), qd, jnp.linalg.norm(to_fruit)[None], angle[None]]
         fruit = [to_fruit] if self.config.observe_fruit else []
+        clock = [(steps / self._episode_steps)[None]] if self.config.observe_time else []
         seen = [self._obstacles_seen(data, fruit_pos)] if self.config.observe_obstacles else []
-        return jnp.concatenate(paper + fruit + seen)
+        return jnp.concatenate(paper + fruit + clock + seen)
 
     def _obstacles_seen(self, data: mjx.Data, fruit_pos: jax.Array) -> jax.Array:
         """[OBSTACLE_FEATURES * obstacles]: per branch and leaf its centre relative to the
@@ -325,7 +334,7 @@ class HarvestEnv(MjxEnv):
         info = {**state.info, "steps": steps, "truncated": truncated,
                 "collided": jnp.maximum(collided_before, collision)}
         done = jnp.maximum(ended, truncated)
-        return state.replace(data=data, obs=self._observe(data, fruit), reward=reward, done=done,
+        return state.replace(data=data, obs=self._observe(data, fruit, steps), reward=reward, done=done,
                              metrics=metrics, info=info)
 
 

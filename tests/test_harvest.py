@@ -79,6 +79,22 @@ def test_observed_fruit_and_obstacles_match_c_mujoco(harvest_env):
         np.testing.assert_allclose(row, np.concatenate([d.xpos[body] - fruit, rot[:, 0], rot[:, 2]]), atol=1e-5)
 
 
+def test_observed_time_is_the_share_of_the_episode_gone(harvest_env, harvest_fns):
+    """With ``observe_time`` the paper's 23 numbers go on with agent steps taken over the
+    episode's agent steps: 0 at the reset, 3/10 after three of the 10 steps of 0.2 s."""
+    c = harvest_env.config
+    env = mjx_harvest.make("harvest", observe_time=True, control_dt_s=c.control_dt_s, episode_s=c.episode_s)
+    reset, step = harvest_fns
+    state = reset(jax.random.PRNGKey(3))
+    for _ in range(3):
+        state = step(state, jnp.zeros(harvest_env.action_size))
+    assert env.episode_length == 10 and env.observation_size == 24
+    for steps, expected in ((0, 0.0), (3, 0.3)):
+        obs = env._observe(state.data, state.info["fruit_pos"], jnp.int32(steps))
+        np.testing.assert_allclose(obs[:23], state.obs, rtol=1e-6)
+        np.testing.assert_allclose(obs[23], expected, rtol=1e-6)
+
+
 def test_reward_is_weighted_sum_of_logged_terms(harvest_env, harvest_fns):
     reset, step = harvest_fns
     state = reset(jax.random.PRNGKey(1))
