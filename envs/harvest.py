@@ -18,7 +18,11 @@ reading of eq. 5's "Cartesian distance", which tells the agent where the fruit i
 only how far. With ``observe_time=True`` (beyond the paper) 1 more: the share of the
 episode gone, agent steps taken over the episode's agent steps, in [0, 1]; the paper's
 agent cannot tell a first moment at some pose from the tenth spent held there by a leaf it
-does not see. With ``observe_obstacles=True`` (beyond the paper, whose agent does not see
+does not see. With ``observe_contact_torque=True`` (beyond the paper) 7 more: the joint
+torques [N m] that the contacts exerted in the last constraint solve (the contact rows of
+MuJoCo's ``qfrc_constraint``, without joint friction and limits), the external torques the
+FR3's joint torque sensors estimate, so that an agent pressed on a leaf it does not see
+feels it. With ``observe_obstacles=True`` (beyond the paper, whose agent does not see
 the canopy) 9 more per branch and leaf, in ``harvest_scene.mocap_names`` order: its centre
 relative to the fruit [m] and its body's x and z axes (a branch is a capsule along z, a leaf
 a box thinnest along z).
@@ -102,6 +106,8 @@ class HarvestConfig(TaskConfig):
     # beyond the paper: the agent also sees how much of the episode has gone, so that a
     # deterministic policy held up where it cannot see why can act otherwise as time passes
     observe_time: bool = False
+    # beyond the paper: the agent also feels the joint torques of the contacts holding it
+    observe_contact_torque: bool = False
     # -1: a new canopy around each episode's fruit. >= 0 (beyond the paper): the canopy this
     # seed draws, the same around every fruit, so a blind agent can learn where it is.
     canopy_seed: int = -1
@@ -172,8 +178,9 @@ class HarvestEnv(MjxEnv):
     def observation_size(self) -> int:
         fruit = 3 if self.config.observe_fruit else 0
         clock = 1 if self.config.observe_time else 0
+        felt = NUM_JOINTS if self.config.observe_contact_torque else 0
         seen = OBSTACLE_FEATURES * len(self.obstacle_bodies) if self.config.observe_obstacles else 0
-        return 3 * NUM_JOINTS + 2 + fruit + clock + seen
+        return 3 * NUM_JOINTS + 2 + fruit + clock + felt + seen
 
     @property
     def observation_sets(self) -> ObservationSets:
@@ -253,8 +260,18 @@ class HarvestEnv(MjxEnv):
         paper = [jnp.sin(q), jnp.cos(q), qd, jnp.linalg.norm(to_fruit)[None], angle[None]]
         fruit = [to_fruit] if self.config.observe_fruit else []
         clock = [(steps / self._episode_steps)[None]] if self.config.observe_time else []
+        felt = [self.contact_torque(data)] if self.config.observe_contact_torque else []
         seen = [self._obstacles_seen(data, fruit_pos)] if self.config.observe_obstacles else []
-        return jnp.concatenate(paper + fruit + clock + seen)
+        return jnp.concatenate(paper + fruit + clock + felt + seen)
+
+    @staticmethod
+    def contact_torque(data: mjx.Data) -> jax.Array:
+        """[NUM_JOINTS] joint torques [N m] of the contact forces of ``data``'s last constraint
+        solve: the constraint rows after the equality, friction and limit rows, which MJX
+        orders first."""
+        impl = data._impl
+        first = impl.ne + impl.nf + impl.nl
+        return impl.efc_J[first:, :NUM_JOINTS].T @ impl.efc_force[first:]
 
     def _obstacles_seen(self, data: mjx.Data, fruit_pos: jax.Array) -> jax.Array:
         """[OBSTACLE_FEATURES * obstacles]: per branch and leaf its centre relative to the

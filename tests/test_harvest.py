@@ -95,6 +95,35 @@ def test_observed_time_is_the_share_of_the_episode_gone(harvest_env, harvest_fns
         np.testing.assert_allclose(obs[23], expected, rtol=1e-6)
 
 
+CONTACT_ROWS = (mujoco.mjtConstraint.mjCNSTR_CONTACT_FRICTIONLESS, mujoco.mjtConstraint.mjCNSTR_CONTACT_PYRAMIDAL,
+                mujoco.mjtConstraint.mjCNSTR_CONTACT_ELLIPTIC)
+
+
+def test_felt_contact_torque_matches_c_mujoco(harvest_env, harvest_fns):
+    """With ``observe_contact_torque`` the paper's 23 numbers go on with the joint torques of
+    the contact forces: 0 at a clear start, and with the stem pressed into the palm those of
+    C MuJoCo's contact rows (J^T f), not its joint friction. MJX's capsule contacts agree with
+    C MuJoCo's (its box contacts, a leaf's, do not, so the stem is the reference)."""
+    c = harvest_env.config
+    env = mjx_harvest.make("harvest", observe_contact_torque=True, control_dt_s=c.control_dt_s, episode_s=c.episode_s)
+    start = harvest_fns[0](jax.random.PRNGKey(4))
+    pressed = harvest_env.mjx_forward(_with_obstacle_in_the_palm(harvest_env, start, 1, above_m=0.11).data)
+    assert env.observation_size == 30
+    for data, fruit in ((start.data, start.info["fruit_pos"]), (pressed, start.info["fruit_pos"])):
+        obs = env._observe(data, fruit, jnp.int32(0))
+        np.testing.assert_allclose(obs[:23], harvest_env._observe(data, fruit, jnp.int32(0)), rtol=1e-6)
+        np.testing.assert_array_equal(obs[23:], env.contact_torque(data))
+    np.testing.assert_array_equal(env.contact_torque(start.data), np.zeros(7))
+    m, d = env.mj_model, mujoco.MjData(env.mj_model)
+    d.qpos[:], d.qvel[:], d.mocap_pos[:], d.mocap_quat[:] = (np.asarray(x) for x in (
+        pressed.qpos, pressed.qvel, pressed.mocap_pos, pressed.mocap_quat))
+    mujoco.mj_forward(m, d)
+    expected = np.zeros(m.nv)
+    mujoco.mj_mulJacTVec(m, d, expected, np.where(np.isin(d.efc_type, CONTACT_ROWS), d.efc_force, 0.0))
+    assert np.linalg.norm(expected) > 100 and np.abs(d.qfrc_constraint - expected).max() > 0.5
+    np.testing.assert_allclose(env.contact_torque(pressed), expected, atol=0.5)
+
+
 def test_reward_is_weighted_sum_of_logged_terms(harvest_env, harvest_fns):
     reset, step = harvest_fns
     state = reset(jax.random.PRNGKey(1))
@@ -141,10 +170,11 @@ def test_harvest_ends_the_episode_with_the_success_reward(harvest_env, harvest_f
     np.testing.assert_allclose(float(after.metrics["time_s"]), 0.001, rtol=1e-5)
 
 
-def _with_obstacle_in_the_palm(env, state, mocap_row: int):
-    """``state`` with the obstacle of ``mocap_row`` moved into the hand's palm."""
+def _with_obstacle_in_the_palm(env, state, mocap_row: int, above_m: float = 0.07):
+    """``state`` with the obstacle of ``mocap_row`` moved into the hand's palm, ``above_m``
+    above the tool point."""
     hand = state.data.site_xpos[env.tcp_site]
-    mocap = state.data.mocap_pos.at[mocap_row].set(hand + jnp.array([0.0, 0.0, 0.07]))
+    mocap = state.data.mocap_pos.at[mocap_row].set(hand + jnp.array([0.0, 0.0, above_m]))
     return state.replace(data=state.data.replace(mocap_pos=mocap))
 
 
