@@ -26,8 +26,9 @@ A run stops at the first evaluation that reaches the target (``--target-metric``
 ``--target-threshold``, the metric being the mean over the evaluation episodes of the
 episode's summed metric: harvest's ``success`` >= 0.98 is a success rate of 98%, Table I's
 OSC+RL), when the next interval, as long as the last (from the evaluation before, brax's
-untrained one included, or from the run's start), would end past ``--budget-s``, or at
-``total_env_steps``.
+untrained one included), would end past ``--budget-s``, or at ``total_env_steps``. The
+first trained interval holds the compilation (brax's and, from the run's start, ours), so
+it predicts nothing: one more interval follows it unless it ended past the budget.
 
 Measured per run:
 - ``time_to_target_s``: wall clock from the run's start, before anything is compiled, to
@@ -124,11 +125,12 @@ class Run:
 
     def record(self, wall_s: float, env_steps: int, train_s: float | None, value: float) -> bool:
         """Adds an evaluation; True when the run should stop: the target is reached, or the
-        next interval (as long as the last) would end past the budget."""
+        next interval (as long as the last, none after the compiling first) would end past
+        the budget."""
         self.curve.append({"wall_s": wall_s, "env_steps": env_steps, "train_s": train_s, "value": value})
         if value >= self.target.threshold:
             self.stopped = "target"
-        elif wall_s + self._last_interval_s() > self.budget_s:
+        elif wall_s + self._next_interval_s() > self.budget_s:
             self.stopped = "budget"
         self.on_record(self)
         return self.stopped != "running"
@@ -142,11 +144,13 @@ class Run:
     def _trained(self) -> list[dict]:
         return [p for p in self.curve if p["train_s"] is not None]
 
-    def _last_interval_s(self) -> float:
-        """Seconds from the evaluation before the last (brax's before training counts), or
-        from the run's start where there is none, to the last."""
-        earlier = self.curve[-2]["wall_s"] if len(self.curve) >= 2 else 0.0
-        return self.curve[-1]["wall_s"] - earlier
+    def _next_interval_s(self) -> float:
+        """The next interval's predicted seconds: those between the last two trained
+        evaluations; 0 before there are two, the first trained interval holding the
+        compilation."""
+        if len(self._trained()) < 2:
+            return 0.0
+        return self.curve[-1]["wall_s"] - self.curve[-2]["wall_s"]
 
     @property
     def time_to_target_s(self) -> float | None:

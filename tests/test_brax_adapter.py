@@ -187,12 +187,18 @@ def test_run_stops_at_target_or_before_the_budget_and_measures_steady_throughput
         late.record(wall_s=wall_s, env_steps=steps, train_s=wall_s / 2, value=-3.0)
     assert late.record(wall_s=60.0, env_steps=300, train_s=30.0, value=-3.0)  # 60 + 10 > 65
     assert (late.stopped, late.time_to_target_s) == ("budget", None)
-    # A single trained evaluation is an interval too: from brax's untrained one, or the start.
-    one = make_run(budget_s=1200.0)
-    assert not one.record(wall_s=250.0, env_steps=0, train_s=None, value=-9.0)  # 250 + 250 <= 1200
-    assert one.record(wall_s=850.0, env_steps=100, train_s=300.0, value=-3.0)  # 850 + 600 > 1200
-    first = make_run(budget_s=100.0)
-    assert first.record(wall_s=60.0, env_steps=100, train_s=30.0, value=-3.0)  # 60 + 60 > 100
+    # The first trained interval holds the compilation: it predicts nothing, so one more
+    # follows it unless it ended past the budget; then the last interval predicts.
+    brax = make_run(budget_s=1000.0)
+    assert not brax.record(wall_s=250.0, env_steps=0, train_s=None, value=-9.0)  # untrained
+    assert not brax.record(wall_s=850.0, env_steps=100, train_s=300.0, value=-3.0)  # 850 + 600 > 1000
+    assert brax.record(wall_s=950.0, env_steps=200, train_s=330.0, value=-3.0)  # 950 + 100 > 1000
+    ours = make_run(budget_s=100.0)
+    assert not ours.record(wall_s=60.0, env_steps=100, train_s=30.0, value=-3.0)  # 60 + 60 > 100
+    assert not ours.record(wall_s=70.0, env_steps=200, train_s=40.0, value=-3.0)  # 70 + 10 <= 100
+    past = make_run(budget_s=50.0)
+    assert past.record(wall_s=60.0, env_steps=100, train_s=30.0, value=-3.0)
+    assert past.stopped == "budget"
 
 
 def test_main_runs_end_to_end_on_point_reach(shimmed, tmp_path):
