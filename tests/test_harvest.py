@@ -109,7 +109,8 @@ def test_felt_contact_torque_matches_c_mujoco(harvest_env, harvest_fns):
     start = harvest_fns[0](jax.random.PRNGKey(4))
     pressed = harvest_env.mjx_forward(_with_obstacle_in_the_palm(harvest_env, start, 1, above_m=0.11).data)
     assert env.observation_size == 30
-    for data, fruit in ((start.data, start.info["fruit_pos"]), (pressed, start.info["fruit_pos"])):
+    fruit = start.info["fruit_pos"]
+    for data in (start.data, pressed):
         obs = env._observe(data, fruit, jnp.int32(0))
         np.testing.assert_allclose(obs[:23], harvest_env._observe(data, fruit, jnp.int32(0)), rtol=1e-6)
         np.testing.assert_array_equal(obs[23:], env.contact_torque(data))
