@@ -16,7 +16,9 @@ With the task's default action scales a nudge of 0.25 moves ``x_desired`` by 6 c
 
 Each std's pass also plays the nudged policy itself once on every layout (``nudged_policy``:
 the harvest table's fields), to tell whether the noise that rescues failures costs more
-harvests elsewhere than it gains.
+harvests elsewhere than it gains. ``--nudge-after-s T`` adds the noise only from T seconds
+into the episode on (to the nearest agent step), so that the layouts the policy harvests
+sooner play as without it: noise for a policy that has not harvested by then, held.
 
     python benchmarks/harvest_near_misses.py --policy runs/harvest_ppo --episodes 128
 """
@@ -37,8 +39,9 @@ from mjx_harvest.policies import resolve
 from mjx_harvest.provenance import provenance, write_json
 
 
-def nudged(act, noise_std: float):
-    """The batched policy ``act(state) + noise_std * N(0, 1)``, clipped to [-1, 1]; the
+def nudged(act, noise_std: float, after_steps: int = 0):
+    """The batched policy ``act(state) + noise_std * N(0, 1)``, clipped to [-1, 1], the noise
+    from agent step ``after_steps`` of the episode on (before it, ``act`` alone); the
     noise of episode i at step t is drawn from its env key, i and t, so repeats of one
     layout at different batch positions get different noise."""
 
@@ -47,7 +50,8 @@ def nudged(act, noise_std: float):
         keys = jax.vmap(lambda k, i, t: jax.random.fold_in(jax.random.fold_in(k, i), t))(
             state.info["key"], jnp.arange(actions.shape[0]), state.info["steps"])
         noise = jax.vmap(lambda k: jax.random.normal(k, actions.shape[1:]))(keys)
-        return jnp.clip(actions + noise_std * noise, -1.0, 1.0)
+        late = (state.info["steps"] >= after_steps)[:, None]  # [batch, 1]
+        return jnp.clip(actions + noise_std * noise * late, -1.0, 1.0)
 
     return policy
 
@@ -77,7 +81,8 @@ def any_nudge(passes: dict, episodes: int) -> dict:
 
 
 def main(policy: str, episodes: int = 128, trials: int = 32, noise_stds: tuple[float, ...] = (0.1, 0.25, 0.5),
-         seed: int = 0, out: Path = Path("benchmarks/results/harvest_near_misses.json")) -> None:
+         nudge_after_s: float = 0.0, seed: int = 0,
+         out: Path = Path("benchmarks/results/harvest_near_misses.json")) -> None:
     """Plays the policy on ``episodes`` layouts, then its failures ``trials`` times nudged.
 
     Args:
@@ -87,6 +92,7 @@ def main(policy: str, episodes: int = 128, trials: int = 32, noise_stds: tuple[f
       trials: nudged trials per failed layout.
       noise_stds: the nudges' standard deviations in action units (actions lie in [-1, 1]),
         a nudged pass each.
+      nudge_after_s: the episode time [s] from which on the noise is added (0: every step).
       seed: PRNG seed of the layouts (as eval's --seed).
       out: the results JSON.
     """
@@ -98,6 +104,9 @@ def main(policy: str, episodes: int = 128, trials: int = 32, noise_stds: tuple[f
     except (ValueError, FileNotFoundError) as error:
         raise SystemExit(str(error)) from error
     env = mjx_harvest.make("harvest", **choice.task_config)
+    if not 0 <= nudge_after_s < env.config.episode_s:
+        raise SystemExit(f"--nudge-after-s must lie in [0, {env.config.episode_s:g}) s, the episode, got {nudge_after_s}")
+    after_steps = round(nudge_after_s / env.config.control_dt_s)
     params = env.default_params().replace(**choice.param_overrides)
     keys = jax.random.split(jax.random.PRNGKey(seed), episodes)
     console = Console()
@@ -105,7 +114,7 @@ def main(policy: str, episodes: int = 128, trials: int = 32, noise_stds: tuple[f
         first = jax.device_get(jax.jit(lambda k: evaluate_layouts(env, choice.policy, k, params))(keys))
     failed = np.flatnonzero(np.asarray(first["success"]) <= 0)
     repeats = jnp.repeat(keys[failed], trials, axis=0)
-    play = jax.jit(lambda k, std: evaluate_layouts(env, nudged(choice.policy, std), k, params))
+    play = jax.jit(lambda k, std: evaluate_layouts(env, nudged(choice.policy, std, after_steps), k, params))
     passes = {}
     for std in noise_stds:
         with console.status(f"nudged pass, std {std}: {len(failed)} failed layouts x {trials} trials"):
@@ -116,7 +125,7 @@ def main(policy: str, episodes: int = 128, trials: int = 32, noise_stds: tuple[f
     summary = {"deterministic": harvest_table.summarise(first), "failed_layouts": failed.tolist(),
                "nudged_by_std": passes, **any_nudge(passes, episodes)}
     write_json(out, {**provenance(), "policy": policy, "episodes": episodes, "trials": trials, "seed": seed,
-                     **summary})
+                     "nudge_after_steps": after_steps, **summary})
     _print(console, summary, episodes, trials)
 
 

@@ -33,6 +33,18 @@ def test_nudge_of_zero_is_the_policy_and_repeats_get_their_own_noise():
     assert np.all(np.abs(wide) <= 1.0) and np.any(np.abs(wide) == 1.0)
 
 
+def test_a_late_nudge_leaves_the_steps_before_it():
+    """Noise from agent step 2 on: none at steps 0 and 1, the same noise as an immediate
+    nudge at step 2 (drawn from the same key, index and step)."""
+    state = _reset_batch(jax.random.split(jax.random.PRNGKey(1), 3))
+    for step, noisy in ((0, False), (1, False), (2, True), (5, True)):
+        at = state.replace(info={**state.info, "steps": jnp.full((3,), step, jnp.int32)})
+        late = np.asarray(nudged(_half, 0.3, after_steps=2)(at))
+        now = np.asarray(nudged(_half, 0.3)(at))
+        np.testing.assert_array_equal(late, now if noisy else np.full((3, 2), 0.5))
+    assert not np.allclose(now, 0.5)
+
+
 def test_summarise_nudges_counts_per_failed_layout():
     """Two failed layouts of 10, three trials each: layout A harvested once and collided
     twice, layout B collided once and timed out twice."""
