@@ -18,6 +18,7 @@ the value of ``info['final_obs']``) and real terminations (see ``losses.compute_
 
 import dataclasses
 import functools
+import math
 from typing import Any, Callable
 
 import jax
@@ -74,6 +75,10 @@ class PPOConfig(TaskConfig):
     recompute_advantages: bool = False
     hidden: tuple[int, ...] = (64, 64)  # widths of both the policy's and the value's hidden layers
     init_log_std: float = 0.0
+    # beyond the papers: a ceiling on the policy's log std (inf: none), e.g. to fine-tune a
+    # policy warm-started from a run (--init-from) with less exploration noise than it
+    # learnt, so that what it does without the noise is what gets trained
+    max_log_std: float = math.inf
     # beyond the papers: > 0 encodes each set of like items in the observation (harvest's
     # branches and leaves with observe_obstacles) with a shared per-item MLP of this width,
     # max- and mean-pooled (agents/set_encoder.py); 0: one MLP on the flat observation
@@ -103,6 +108,7 @@ class PPOConfig(TaskConfig):
         require(0 < self.gamma <= 1, "gamma", "in (0, 1]", self.gamma)
         require(0 <= self.gae_lambda <= 1, "gae_lambda", "in [0, 1]", self.gae_lambda)
         require(self.entropy_coef >= 0, "entropy_coef", ">= 0", self.entropy_coef)
+        require(not math.isnan(self.max_log_std), "max_log_std", "a number (inf: no ceiling)", self.max_log_std)
         ok = all(isinstance(w, int) and not isinstance(w, bool) and w >= 1 for w in self.hidden)
         require(ok and len(self.hidden) >= 1, "hidden", "a tuple of ints >= 1", self.hidden)
         require(self.set_width >= 0, "set_width", ">= 0 (0: no set encoder)", self.set_width)
@@ -176,7 +182,7 @@ def make_networks(config: PPOConfig, env: Env) -> PPONetworks:
         raise ValueError(f"PPO here is single-agent; the env has num_agents={env.num_agents}")
     sets = sets_to_encode(config.set_width, env.observation_sets)
     return make_ppo_networks(env.observation_size, env.action_size, config.hidden, config.init_log_std,
-                             sets, config.set_width)
+                             sets, config.set_width, config.max_log_std)
 
 
 def make_optimizer(config: PPOConfig) -> optax.GradientTransformation:
