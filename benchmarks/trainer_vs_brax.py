@@ -229,7 +229,8 @@ def brax_ppo_settings(config, options: BraxOptions) -> dict:
     """brax PPO's ``train`` arguments for our ``PPOConfig``: a train step of ``num_envs *
     unroll_length`` env steps in ``num_minibatches`` minibatches (brax's ``batch_size`` is
     envs per minibatch) over ``update_epochs`` epochs, the initial policy as
-    ``brax_ppo_start`` says (not mapped: value clipping; ``obs_stats_before_update`` and
+    ``brax_ppo_start`` says (not mapped: value clipping; ``max_log_std``, which brax has no
+    ceiling for; ``obs_stats_before_update`` and
     ``recompute_advantages``: brax always adds a rollout to its statistics before the update
     and takes the advantages with the current value network at every minibatch)."""
     if config.num_envs % config.num_minibatches:

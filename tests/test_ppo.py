@@ -186,12 +186,11 @@ def test_inference_fn_folds_in_normalisation(env):
 def test_log_std_ceiling_caps_the_std_and_its_gradient(env, ceiling, expected, slope):
     config = PPOConfig().validated(**TINY, init_log_std=-1.5, max_log_std=ceiling)
     networks = make_networks(config, env)
-    policy = networks.init(jax.random.PRNGKey(0)).policy
-    _, log_std = networks.policy.apply(policy, jnp.zeros((1, env.observation_size)))
+    policy, obs = networks.init(jax.random.PRNGKey(0)).policy, jnp.zeros((1, env.observation_size))
+    _, log_std = networks.policy.apply(policy, obs)
     np.testing.assert_array_equal(log_std, np.full(env.action_size, expected, np.float32))
     # d entropy / d log_std parameter: 1 per axis below the ceiling, 0 above it.
-    grads = jax.grad(lambda p: gaussian_entropy(networks.policy.apply(p, jnp.zeros((1, env.observation_size)))[1]))(
-        policy)
+    grads = jax.grad(lambda p: gaussian_entropy(networks.policy.apply(p, obs)[1]))(policy)
     np.testing.assert_array_equal(grads["params"]["log_std"], np.full(env.action_size, slope, np.float32))
     with pytest.raises(ConfigError, match="max_log_std"):
         PPOConfig().validated(max_log_std=float("nan"))

@@ -28,7 +28,7 @@ MEAN_INIT_SCALE = 0.01  # the mean's last layer starts this small: the first act
 
 class GaussianPolicy(nn.Module):
     """obs [..., obs] -> (mean [..., act], log_std [act]); log_std is state-independent,
-    a learnt parameter capped at ``max_log_std`` (inf: no cap; where the parameter lies
+    a learnt parameter capped at ``max_log_std`` (None: no cap; where the parameter lies
     above the cap, log_std is the cap and gets no gradient). With ``sets``, the
     observation's sets are encoded first (``set_encoder.SetTorso``)."""
 
@@ -37,14 +37,16 @@ class GaussianPolicy(nn.Module):
     init_log_std: float = 0.0
     sets: ObservationSets = ()
     set_width: int = 0
-    max_log_std: float = math.inf
+    max_log_std: float | None = None
 
     @nn.compact
     def __call__(self, obs: jax.Array) -> tuple[jax.Array, jax.Array]:
         x = encode_sets(obs, self.sets, self.set_width)
         mean = MLP(self.hidden, self.action_size, final_scale=MEAN_INIT_SCALE)(x)
         log_std = self.param("log_std", nn.initializers.constant(self.init_log_std), (self.action_size,))
-        return mean, jnp.minimum(log_std, self.max_log_std)
+        if self.max_log_std is not None:
+            log_std = jnp.minimum(log_std, self.max_log_std)
+        return mean, log_std
 
 
 class ValueNetwork(nn.Module):
@@ -93,10 +95,10 @@ class PPONetworks:
 
 def make_ppo_networks(
     obs_size: int, action_size: int, hidden: Sequence[int] = (256, 256), init_log_std: float = 0.0,
-    sets: ObservationSets = (), set_width: int = 0, max_log_std: float = math.inf,
+    sets: ObservationSets = (), set_width: int = 0, max_log_std: float | None = None,
 ) -> PPONetworks:
     """Policy and value MLPs of ``hidden`` widths for ``obs_size`` inputs, ``action_size``
-    actions, the policy's log std capped at ``max_log_std``; with ``sets``
+    actions, the policy's log std capped at ``max_log_std`` (None: not capped); with ``sets``
     (``Env.observation_sets``) each first encodes them with items of ``set_width`` features."""
     hidden = tuple(int(width) for width in hidden)
     return PPONetworks(

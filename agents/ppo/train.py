@@ -75,10 +75,10 @@ class PPOConfig(TaskConfig):
     recompute_advantages: bool = False
     hidden: tuple[int, ...] = (64, 64)  # widths of both the policy's and the value's hidden layers
     init_log_std: float = 0.0
-    # beyond the papers: a ceiling on the policy's log std (inf: none), e.g. to fine-tune a
+    # beyond the papers: a ceiling on the policy's log std (None: none), e.g. to fine-tune a
     # policy warm-started from a run (--init-from) with less exploration noise than it
     # learnt, so that what it does without the noise is what gets trained
-    max_log_std: float = math.inf
+    max_log_std: float | None = None
     # beyond the papers: > 0 encodes each set of like items in the observation (harvest's
     # branches and leaves with observe_obstacles) with a shared per-item MLP of this width,
     # max- and mean-pooled (agents/set_encoder.py); 0: one MLP on the flat observation
@@ -108,7 +108,10 @@ class PPOConfig(TaskConfig):
         require(0 < self.gamma <= 1, "gamma", "in (0, 1]", self.gamma)
         require(0 <= self.gae_lambda <= 1, "gae_lambda", "in [0, 1]", self.gae_lambda)
         require(self.entropy_coef >= 0, "entropy_coef", ">= 0", self.entropy_coef)
-        require(not math.isnan(self.max_log_std), "max_log_std", "a number (inf: no ceiling)", self.max_log_std)
+        ceiling = self.max_log_std
+        ok = ceiling is None or (isinstance(ceiling, (int, float)) and not isinstance(ceiling, bool)
+                                 and math.isfinite(ceiling))
+        require(ok, "max_log_std", "a finite number, or None for no ceiling", ceiling)
         ok = all(isinstance(w, int) and not isinstance(w, bool) and w >= 1 for w in self.hidden)
         require(ok and len(self.hidden) >= 1, "hidden", "a tuple of ints >= 1", self.hidden)
         require(self.set_width >= 0, "set_width", ">= 0 (0: no set encoder)", self.set_width)
