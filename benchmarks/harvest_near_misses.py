@@ -19,11 +19,14 @@ the harvest table's fields), to tell whether the noise that rescues failures cos
 harvests elsewhere than it gains. ``--nudge-after-s T`` adds the noise only from T seconds
 into the episode on (to the nearest agent step), so that the layouts the policy harvests
 sooner play as without it: noise for a policy that has not harvested by then, held.
+``--nudge-dims target`` or ``null`` adds it to ``x_desired`` or to ``tau_null`` alone: the
+hand's target or the arm's posture.
 
     python benchmarks/harvest_near_misses.py --policy runs/harvest_ppo --episodes 128
 """
 
 from pathlib import Path
+from typing import Literal
 
 import mjx_harvest  # noqa: F401  (sets the XLA flags before jax starts)
 import jax
@@ -39,11 +42,13 @@ from mjx_harvest.policies import resolve
 from mjx_harvest.provenance import provenance, write_json
 
 
-def nudged(act, noise_std: float, after_steps: int = 0):
+def nudged(act, noise_std: float, after_steps: int = 0, dims: slice = slice(None)):
     """The batched policy ``act(state) + noise_std * N(0, 1)``, clipped to [-1, 1], the noise
-    from agent step ``after_steps`` of the episode on (before it, ``act`` alone); the
-    noise of episode i at step t is drawn from its env key, i and t, so repeats of one
-    layout at different batch positions get different noise."""
+    from agent step ``after_steps`` of the episode on (before it, ``act`` alone) and on the
+    action components ``dims`` only (the others as ``act`` gives them); the noise of
+    episode i at step t is drawn from its env key, i and t (for all components, whichever
+    ``dims`` keeps), so repeats of one layout at different batch positions get different
+    noise."""
 
     def policy(state):
         actions = act(state)
@@ -51,7 +56,8 @@ def nudged(act, noise_std: float, after_steps: int = 0):
             state.info["key"], jnp.arange(actions.shape[0]), state.info["steps"])
         noise = jax.vmap(lambda k: jax.random.normal(k, actions.shape[1:]))(keys)
         late = (state.info["steps"] >= after_steps)[:, None]  # [batch, 1]
-        return jnp.clip(actions + noise_std * noise * late, -1.0, 1.0)
+        chosen = jnp.zeros(actions.shape[1:]).at[dims].set(1.0)  # [action]
+        return jnp.clip(actions + noise_std * noise * late * chosen, -1.0, 1.0)
 
     return policy
 
@@ -80,8 +86,12 @@ def any_nudge(passes: dict, episodes: int) -> dict:
             "best_of_all_trials_success_rate": (episodes - harvested.shape[1] + rescued) / episodes}
 
 
+NUDGE_DIMS = {"all": slice(None), "target": slice(0, 3), "null": slice(3, None)}
+"""``--nudge-dims``: the harvest action's components ``[x_desired (3), tau_null (7)]``."""
+
+
 def main(policy: str, episodes: int = 128, trials: int = 32, noise_stds: tuple[float, ...] = (0.1, 0.25, 0.5),
-         nudge_after_s: float = 0.0, seed: int = 0,
+         nudge_after_s: float = 0.0, nudge_dims: Literal["all", "target", "null"] = "all", seed: int = 0,
          out: Path = Path("benchmarks/results/harvest_near_misses.json")) -> None:
     """Plays the policy on ``episodes`` layouts, then its failures ``trials`` times nudged.
 
@@ -93,6 +103,8 @@ def main(policy: str, episodes: int = 128, trials: int = 32, noise_stds: tuple[f
       noise_stds: the nudges' standard deviations in action units (actions lie in [-1, 1]),
         a nudged pass each.
       nudge_after_s: the episode time [s] from which on the noise is added (0: every step).
+      nudge_dims: which action components get the noise: all, target (x_desired) or null
+        (tau_null; needs a policy of the task with null-space torques).
       seed: PRNG seed of the layouts (as eval's --seed).
       out: the results JSON.
     """
@@ -106,6 +118,8 @@ def main(policy: str, episodes: int = 128, trials: int = 32, noise_stds: tuple[f
     env = mjx_harvest.make("harvest", **choice.task_config)
     if not 0 <= nudge_after_s < env.config.episode_s:
         raise SystemExit(f"--nudge-after-s must lie in [0, {env.config.episode_s:g}) s, the episode, got {nudge_after_s}")
+    if nudge_dims == "null" and not env.config.null_space:
+        raise SystemExit("--nudge-dims null needs a policy with null-space torques; this one acts with x_desired only")
     after_steps = round(nudge_after_s / env.config.control_dt_s)
     params = env.default_params().replace(**choice.param_overrides)
     keys = jax.random.split(jax.random.PRNGKey(seed), episodes)
@@ -114,7 +128,7 @@ def main(policy: str, episodes: int = 128, trials: int = 32, noise_stds: tuple[f
         first = jax.device_get(jax.jit(lambda k: evaluate_layouts(env, choice.policy, k, params))(keys))
     failed = np.flatnonzero(np.asarray(first["success"]) <= 0)
     repeats = jnp.repeat(keys[failed], trials, axis=0)
-    play = jax.jit(lambda k, std: evaluate_layouts(env, nudged(choice.policy, std, after_steps), k, params))
+    play = jax.jit(lambda k, std: evaluate_layouts(env, nudged(choice.policy, std, after_steps, NUDGE_DIMS[nudge_dims]), k, params))
     passes = {}
     for std in noise_stds:
         with console.status(f"nudged pass, std {std}: {len(failed)} failed layouts x {trials} trials"):
@@ -125,7 +139,7 @@ def main(policy: str, episodes: int = 128, trials: int = 32, noise_stds: tuple[f
     summary = {"deterministic": harvest_table.summarise(first), "failed_layouts": failed.tolist(),
                "nudged_by_std": passes, **any_nudge(passes, episodes)}
     write_json(out, {**provenance(), "policy": policy, "episodes": episodes, "trials": trials, "seed": seed,
-                     "nudge_after_steps": after_steps, **summary})
+                     "nudge_after_steps": after_steps, "nudge_dims": nudge_dims, **summary})
     _print(console, summary, episodes, trials)
 
 

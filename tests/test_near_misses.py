@@ -61,3 +61,14 @@ def test_any_nudge_counts_a_layout_once_whatever_std_harvested_it():
     second only, the third by neither."""
     passes = {"0.1": {"trials_harvested": [2, 0, 0]}, "0.5": {"trials_harvested": [1, 3, 0]}}
     assert any_nudge(passes, 20) == {"near_misses_any_std": 2, "best_of_all_trials_success_rate": 19 / 20}
+
+
+def test_a_nudge_on_some_components_leaves_the_others():
+    """Noise on component 1 only: component 0 stays the policy's 0.5, component 1 gets the
+    same noise as a nudge on every component (drawn from the same key, index and step)."""
+    state = _reset_batch(jax.random.split(jax.random.PRNGKey(2), 3))
+    some = np.asarray(nudged(_half, 0.3, dims=slice(1, None))(state))
+    every = np.asarray(nudged(_half, 0.3)(state))
+    np.testing.assert_array_equal(some[:, 0], np.full(3, 0.5))
+    np.testing.assert_array_equal(some[:, 1], every[:, 1])
+    assert not np.allclose(every[:, 1], 0.5)
