@@ -1,5 +1,6 @@
-"""Why a harvest policy fails: for each layout it does not harvest, how it ended, how close
-it came and what it was touching.
+"""Why a harvest policy falls short: for each layout it does not harvest, how it ended, how
+close it came and what it was touching; for each layout whose episode touches the stem,
+when, how close to the fruit, from which side and how tilted that stem was.
 
 The policy (what ``mjx-harvest eval --policy`` takes: a run directory, an exported policy or
 a baseline name) plays ``--episodes`` layouts deterministically, the layouts ``mjx-harvest
@@ -11,8 +12,18 @@ with at the step's end, whether the task counts them as collisions or not (a lea
 ended (a collision that ended it, or the time limit) and by what (what the collision hit,
 or what it was touching at the time limit), its closest distance and its distance at the
 end of its last agent step, the share of its agent steps touching a leaf, and whether the
-OSC baseline (action 0) harvests that layout in the same setting. Prints a table and writes
-``benchmarks/results/harvest_failures.json``.
+OSC baseline (action 0) harvests that layout in the same setting.
+
+The stem rises from the top of the fruit, tilted at random per layout up to
+``harvest_scene.STEM_TILT_RAD`` about x and y (up to 0.79 rad from the vertical); a blind
+policy (the paper's observation) does not see the tilt. Every agent step also records the
+cosine between the stem's direction and the tool point's offset from the fruit's centre
+(1: on the stem's line above the fruit, 0: level with the fruit across the stem, -1: below
+it), and per layout the stem's tilt from the vertical [rad]; the env's ``collision_stem``
+metric says when the robot touched it. Per touched layout (``stem_touches``): harvested
+or not, the time of the first touch [s] and how many agent steps before its episode's end
+it came, the distance and cosine then, the stem's tilt; over all layouts, the touch rate
+per band of tilt. Prints tables and writes ``benchmarks/results/harvest_failures.json``.
 
     python benchmarks/harvest_failures.py --policy runs/harvest_ppo --episodes 128
 """
@@ -30,23 +41,34 @@ from rich.table import Table
 
 from mjx_harvest.envs import harvest_scene as scene
 from mjx_harvest.envs import harvest_table
-from mjx_harvest.episode_trace import make_trace
+from mjx_harvest.episode_trace import episode_ends, make_trace
 from mjx_harvest.overrides import parse_overrides
 from mjx_harvest.policies import resolve
 from mjx_harvest.provenance import provenance, write_json
 
 KINDS = ("leaf", "stem", "branch", "floor", "self")  # scene.COLLISION_KINDS, in the order a failure names them
+TILT_BANDS_RAD = (0.0, 0.25, 0.5, 0.8)
+"""Edges of the bands of stem tilt from the vertical [rad] the stem touch rate is counted in."""
 
 
 def failure_record(env):
     """The ``make_trace`` record of harvest ``env``: per episode the tool point's distance
-    to the fruit [m] and, per kind of ``scene.COLLISION_KINDS``, 1 while touching it."""
+    to the fruit [m], per kind of ``scene.COLLISION_KINDS`` 1 while touching it, the
+    cosine between the stem's direction and the tool point's offset from the fruit, and
+    the stem's tilt from the vertical [rad] (mocap body 1 is the stem,
+    ``scene.mocap_names``)."""
 
     def record(state):
-        tool = state.data.site_xpos[:, env.tcp_site]
+        fruit = state.info["fruit_pos"]
+        offset = state.data.site_xpos[:, env.tcp_site] - fruit  # [episodes, 3]
+        stem = state.data.mocap_pos[:, 1] - fruit
+        stem = stem / jnp.linalg.norm(stem, axis=-1, keepdims=True)
+        distance = jnp.linalg.norm(offset, axis=-1)
         touched = jax.vmap(env.touched_kinds)(state.data)  # [episodes, kinds]
-        return {"distance_m": jnp.linalg.norm(tool - state.info["fruit_pos"], axis=-1),
-                **{f"touching_{kind}": touched[:, i] for i, kind in enumerate(scene.COLLISION_KINDS)}}
+        return {"distance_m": distance,
+                **{f"touching_{kind}": touched[:, i] for i, kind in enumerate(scene.COLLISION_KINDS)},
+                "stem_cos": jnp.sum(offset * stem, axis=-1) / jnp.maximum(distance, 1e-9),
+                "stem_tilt_rad": jnp.arccos(jnp.clip(stem[:, 2], -1.0, 1.0))}
 
     return record
 
@@ -101,6 +123,39 @@ def summarise_failures(outcome: dict[str, np.ndarray], osc_harvested: np.ndarray
             "osc_harvests_failed": int(osc_harvested[failed].sum()), "layouts": layouts}
 
 
+def touch_rate_by_tilt(touched: np.ndarray, tilt: np.ndarray) -> list[dict]:
+    """Per band of ``TILT_BANDS_RAD``: its layouts and the share of them touched
+    (``touched`` [episodes] bool, ``tilt`` [episodes] rad)."""
+    bands = []
+    for low, high in zip(TILT_BANDS_RAD[:-1], TILT_BANDS_RAD[1:]):
+        inside = (tilt >= low) & (tilt < high)
+        bands.append({"tilt_rad": [low, high], "layouts": int(inside.sum()),
+                      "touch_rate": float(touched[inside].mean()) if inside.any() else None})
+    return bands
+
+
+def summarise_stem_touches(trace: dict[str, np.ndarray], control_dt_s: float) -> dict:
+    """The layouts of a ``make_trace`` trace with ``stem_record`` [steps, episodes] whose
+    episodes touch the stem (``collision_stem``), each with its first touch, and the touch
+    rate per band of tilt; ``control_dt_s`` [s] is the agent step."""
+    touches = np.nan_to_num(trace["collision_stem"]) > 0
+    touched = touches.any(axis=0)
+    first = np.argmax(touches, axis=0)
+    ends = episode_ends(trace)
+    harvested = np.nansum(trace["success"], axis=0) > 0
+    tilt = trace["stem_tilt_rad"][0]
+    layouts = [{"layout": int(i), "harvested": bool(harvested[i]), "first_touch_s": float((first[i] + 1) * control_dt_s),
+                "steps_before_end": int(ends[i] - 1 - first[i]), "distance_m": float(trace["distance_m"][first[i], i]),
+                "stem_cos": float(trace["stem_cos"][first[i], i]), "stem_tilt_rad": float(tilt[i])}
+               for i in np.flatnonzero(touched)]
+    rows = {k: np.array([row[k] for row in layouts]) for k in ("first_touch_s", "distance_m", "stem_cos", "stem_tilt_rad")}
+    return {"episodes": int(touched.size), "touched": len(layouts), "touched_harvested": int(harvested[touched].sum()),
+            "touched_in_last_step": int(sum(row["steps_before_end"] == 0 for row in layouts)),
+            **{f"{k}_median": float(np.median(v)) if len(layouts) else None for k, v in rows.items()},
+            "all_stem_tilt_rad_median": float(np.median(tilt)),
+            "by_tilt": touch_rate_by_tilt(touched, tilt), "layouts": layouts}
+
+
 def main(policy: str, episodes: int = 128, seed: int = 0, override: tuple[str, ...] = (),
          out: Path = Path("benchmarks/results/harvest_failures.json")) -> None:
     """Plays the policy and the OSC on ``episodes`` layouts; describes the policy's failures.
@@ -132,11 +187,14 @@ def main(policy: str, episodes: int = 128, seed: int = 0, override: tuple[str, .
     outcome = layout_outcomes(traces["policy"])
     osc_harvested = layout_outcomes(traces["osc"])["harvested"]
     summary = summarise_failures(outcome, osc_harvested, env.config.end_on_collision)
+    touches = summarise_stem_touches(traces["policy"], env.config.control_dt_s)
     deterministic = harvest_table.summarise(episode_totals(traces["policy"]))
     write_json(out, {**provenance(), "policy": policy, "task_config": dataclasses.asdict(env.config), "seed": seed,
                      "harvest_radius_m": float(env.default_params().harvest_radius_m),
-                     "deterministic": deterministic, "osc_success_rate": float(osc_harvested.mean()), **summary})
+                     "deterministic": deterministic, "osc_success_rate": float(osc_harvested.mean()), **summary,
+                     "stem_touches": touches})
     _print(console, summary, deterministic["success_rate"])
+    _print_stem_touches(console, touches)
     console.print(f"wrote {out}")
 
 
@@ -151,6 +209,23 @@ def _print(console: Console, summary: dict, success_rate: float) -> None:
     console.print(table)
     console.print(f"ended by: {summary['ended_by']}; hit or touching at the end: {summary['by']}; "
                   f"the OSC harvests {summary['osc_harvests_failed']} of them")
+
+
+def _print_stem_touches(console: Console, summary: dict) -> None:
+    table = Table(title=f"harvest stem touches: {summary['touched']} of {summary['episodes']} layouts "
+                        f"({summary['touched_harvested']} of them harvested)")
+    for col in ("layout", "harvested", "first touch s", "steps before end", "distance m", "cos to stem", "tilt rad"):
+        table.add_column(col, justify="right")
+    for row in summary["layouts"]:
+        table.add_row(str(row["layout"]), "yes" if row["harvested"] else "no", f"{row['first_touch_s']:.1f}",
+                      str(row["steps_before_end"]), f"{row['distance_m']:.3f}", f"{row['stem_cos']:+.2f}",
+                      f"{row['stem_tilt_rad']:.2f}")
+    console.print(table)
+    bands = "; ".join(f"{b['tilt_rad'][0]:.2f}-{b['tilt_rad'][1]:.2f} rad: {b['layouts']} layouts, "
+                      + (f"{b['touch_rate']:.1%} touched" if b["touch_rate"] is not None else "none")
+                      for b in summary["by_tilt"])
+    console.print(f"touch rate by stem tilt: {bands} (median tilt of all layouts "
+                  f"{summary['all_stem_tilt_rad_median']:.2f} rad)")
 
 
 if __name__ == "__main__":

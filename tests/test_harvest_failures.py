@@ -1,13 +1,18 @@
-"""benchmarks/harvest_failures.py: per-episode outcomes of a trace and the failures' counts,
-on hand-made traces."""
+"""benchmarks/harvest_failures.py: per-episode outcomes of a trace and the failures' and stem
+touches' counts, on hand-made traces; the stem geometry it records, against the stem body's
+own frame."""
 
 import sys
 from pathlib import Path
 
+import jax
+import jax.numpy as jnp
+import mujoco
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
-from harvest_failures import KINDS, episode_totals, layout_outcomes, summarise_failures  # noqa: E402
+from harvest_failures import (  # noqa: E402
+    KINDS, episode_totals, failure_record, layout_outcomes, summarise_failures, summarise_stem_touches)
 
 NAN = np.nan
 
@@ -59,3 +64,50 @@ def test_failures_are_named_by_their_collision_or_what_holds_them_at_the_time_li
     assert going_on["ended_by"] == {"collision": 0, "time_limit": 2}
     assert going_on["by"] == {"leaf": 1, "stem": 0, "branch": 0, "floor": 0, "self": 0, "nothing": 1}
     assert going_on["last_m_median"] == (0.3 + 0.15) / 2 and going_on["closest_m_median"] == (0.3 + 0.12) / 2
+
+
+def test_failure_record_reads_the_stem_from_the_stem_bodys_axis(harvest_env, harvest_fns):
+    """Two reset layouts: the stem body's z axis (the capsule's axis, as MuJoCo's forward
+    kinematics places it) gives the tilt from the vertical and the cosine to the tool
+    point's offset from the fruit."""
+    reset, _ = harvest_fns
+    states = [reset(jax.random.PRNGKey(k)) for k in (4, 5)]
+    batch = jax.tree.map(lambda *x: jnp.stack(x), *states)
+    got = jax.device_get(failure_record(harvest_env)(batch))
+    stem_body = mujoco.mj_name2id(harvest_env.mj_model, mujoco.mjtObj.mjOBJ_BODY, "branch0")
+    for i, state in enumerate(states):
+        axis = np.asarray(state.data.xmat[stem_body]).reshape(3, 3)[:, 2]
+        offset = np.asarray(state.data.site_xpos[harvest_env.tcp_site]) - np.asarray(state.info["fruit_pos"])
+        np.testing.assert_allclose(got["stem_tilt_rad"][i], np.arccos(axis[2]), atol=1e-4)
+        np.testing.assert_allclose(got["stem_cos"][i], offset @ axis / np.linalg.norm(offset), atol=1e-4)
+        np.testing.assert_allclose(got["distance_m"][i], np.linalg.norm(offset), rtol=1e-5)
+    assert got["stem_tilt_rad"][0] != got["stem_tilt_rad"][1]
+
+
+def _stem_trace() -> dict[str, np.ndarray]:
+    """Three episodes of up to 3 agent steps, [steps, episodes]: 0 touches the stem at step
+    1 and harvests at step 2 (touching it again); 1 never touches it and harvests at step 0;
+    2 touches it at step 0 only and runs out the 3 steps."""
+    trace = {
+        "reward": np.array([[0.0, 2.0, -5.0], [-5.0, NAN, -1.0], [-3.0, NAN, -1.0]]),
+        "success": np.array([[0.0, 1.0, 0.0], [0.0, NAN, 0.0], [1.0, NAN, 0.0]]),
+        "collision_stem": np.array([[0.0, 0.0, 1.0], [1.0, NAN, 0.0], [1.0, NAN, 0.0]]),
+        "distance_m": np.array([[0.2, 0.01, 0.1], [0.05, NAN, 0.12], [0.02, NAN, 0.15]]),
+        "stem_cos": np.array([[0.1, -0.5, 0.9], [0.7, NAN, 0.2], [0.8, NAN, 0.1]]),
+        "stem_tilt_rad": np.array([[0.6, 0.1, 0.3], [0.6, NAN, 0.3], [0.6, NAN, 0.3]]),
+    }
+    return trace
+
+
+def test_summarise_stem_touches_reads_each_first_touch():
+    summary = summarise_stem_touches(_stem_trace(), control_dt_s=0.5)
+    assert summary["episodes"] == 3 and summary["touched"] == 2 and summary["touched_harvested"] == 1
+    first, second = summary["layouts"]
+    assert first == {"layout": 0, "harvested": True, "first_touch_s": 1.0, "steps_before_end": 1,
+                     "distance_m": 0.05, "stem_cos": 0.7, "stem_tilt_rad": 0.6}
+    assert second == {"layout": 2, "harvested": False, "first_touch_s": 0.5, "steps_before_end": 2,
+                      "distance_m": 0.1, "stem_cos": 0.9, "stem_tilt_rad": 0.3}
+    assert summary["touched_in_last_step"] == 0
+    np.testing.assert_allclose(summary["first_touch_s_median"], 0.75)
+    assert [band["layouts"] for band in summary["by_tilt"]] == [1, 1, 1]
+    assert [band["touch_rate"] for band in summary["by_tilt"]] == [0.0, 1.0, 1.0]
