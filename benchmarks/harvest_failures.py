@@ -135,7 +135,7 @@ def touch_rate_by_tilt(touched: np.ndarray, tilt: np.ndarray) -> list[dict]:
 
 
 def summarise_stem_touches(trace: dict[str, np.ndarray], control_dt_s: float) -> dict:
-    """The layouts of a ``make_trace`` trace with ``stem_record`` [steps, episodes] whose
+    """The layouts of a ``make_trace`` trace with ``failure_record`` [steps, episodes] whose
     episodes touch the stem (``collision_stem``), each with its first touch, and the touch
     rate per band of tilt; ``control_dt_s`` [s] is the agent step."""
     touches = np.nan_to_num(trace["collision_stem"]) > 0

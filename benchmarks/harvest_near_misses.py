@@ -128,7 +128,8 @@ def main(policy: str, episodes: int = 128, trials: int = 32, noise_stds: tuple[f
         first = jax.device_get(jax.jit(lambda k: evaluate_layouts(env, choice.policy, k, params))(keys))
     failed = np.flatnonzero(np.asarray(first["success"]) <= 0)
     repeats = jnp.repeat(keys[failed], trials, axis=0)
-    play = jax.jit(lambda k, std: evaluate_layouts(env, nudged(choice.policy, std, after_steps, NUDGE_DIMS[nudge_dims]), k, params))
+    dims = NUDGE_DIMS[nudge_dims]
+    play = jax.jit(lambda k, std: evaluate_layouts(env, nudged(choice.policy, std, after_steps, dims), k, params))
     passes = {}
     for std in noise_stds:
         with console.status(f"nudged pass, std {std}: {len(failed)} failed layouts x {trials} trials"):

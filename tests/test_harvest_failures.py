@@ -88,7 +88,7 @@ def _stem_trace() -> dict[str, np.ndarray]:
     """Three episodes of up to 3 agent steps, [steps, episodes]: 0 touches the stem at step
     1 and harvests at step 2 (touching it again); 1 never touches it and harvests at step 0;
     2 touches it at step 0 only and runs out the 3 steps."""
-    trace = {
+    return {
         "reward": np.array([[0.0, 2.0, -5.0], [-5.0, NAN, -1.0], [-3.0, NAN, -1.0]]),
         "success": np.array([[0.0, 1.0, 0.0], [0.0, NAN, 0.0], [1.0, NAN, 0.0]]),
         "collision_stem": np.array([[0.0, 0.0, 1.0], [1.0, NAN, 0.0], [1.0, NAN, 0.0]]),
@@ -96,7 +96,6 @@ def _stem_trace() -> dict[str, np.ndarray]:
         "stem_cos": np.array([[0.1, -0.5, 0.9], [0.7, NAN, 0.2], [0.8, NAN, 0.1]]),
         "stem_tilt_rad": np.array([[0.6, 0.1, 0.3], [0.6, NAN, 0.3], [0.6, NAN, 0.3]]),
     }
-    return trace
 
 
 def test_summarise_stem_touches_reads_each_first_touch():
