@@ -123,13 +123,14 @@ def summarise_failures(outcome: dict[str, np.ndarray], osc_harvested: np.ndarray
             "osc_harvests_failed": int(osc_harvested[failed].sum()), "layouts": layouts}
 
 
-def touch_rate_by_tilt(touched: np.ndarray, tilt: np.ndarray) -> list[dict]:
-    """Per band of ``TILT_BANDS_RAD``: its layouts and the share of them touched
-    (``touched`` [episodes] bool, ``tilt`` [episodes] rad)."""
+def touch_rate_by_band(touched: np.ndarray, values: np.ndarray, edges: tuple[float, ...], name: str) -> list[dict]:
+    """Per band [low, high) of consecutive ``edges``: its layouts and the share of them
+    touched (``touched`` [episodes] bool, ``values`` [episodes] in the edges' unit), the
+    band written under ``name`` (e.g. tilt_rad)."""
     bands = []
-    for low, high in zip(TILT_BANDS_RAD[:-1], TILT_BANDS_RAD[1:]):
-        inside = (tilt >= low) & (tilt < high)
-        bands.append({"tilt_rad": [low, high], "layouts": int(inside.sum()),
+    for low, high in zip(edges[:-1], edges[1:]):
+        inside = (values >= low) & (values < high)
+        bands.append({name: [low, high], "layouts": int(inside.sum()),
                       "touch_rate": float(touched[inside].mean()) if inside.any() else None})
     return bands
 
@@ -153,7 +154,7 @@ def summarise_stem_touches(trace: dict[str, np.ndarray], control_dt_s: float) ->
             "touched_in_last_step": int(sum(row["steps_before_end"] == 0 for row in layouts)),
             **{f"{k}_median": float(np.median(v)) if len(layouts) else None for k, v in rows.items()},
             "all_stem_tilt_rad_median": float(np.median(tilt)),
-            "by_tilt": touch_rate_by_tilt(touched, tilt), "layouts": layouts}
+            "by_tilt": touch_rate_by_band(touched, tilt, TILT_BANDS_RAD, "tilt_rad"), "layouts": layouts}
 
 
 def main(policy: str, episodes: int = 128, seed: int = 0, override: tuple[str, ...] = (),
