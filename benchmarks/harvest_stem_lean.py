@@ -19,6 +19,7 @@ Prints a table (a row per band, a column per file) and writes
     python benchmarks/harvest_stem_lean.py --failures benchmarks/results/harvest_failures_soft_leaves_s0.json
 """
 
+import functools
 import json
 from pathlib import Path
 
@@ -47,6 +48,12 @@ def start_stems(task_config: dict, seed: int, episodes: int) -> dict[str, np.nda
             "tilt_rad": np.asarray(record["stem_tilt_rad"])}
 
 
+@functools.cache
+def _stems_of(task_config_json: str, seed: int, episodes: int) -> dict[str, np.ndarray]:
+    """``start_stems``, once per task config (as sorted JSON), seed and episode count."""
+    return start_stems(json.loads(task_config_json), seed, episodes)
+
+
 def touched_layouts(stem_touches: dict, tilt_rad: np.ndarray, source: str) -> np.ndarray:
     """[episodes] bool: the layouts ``stem_touches`` (``harvest_failures``' summary) lists as
     touched. Raises ValueError naming ``source`` where a listed layout's tilt is not the
@@ -69,7 +76,7 @@ def lean_summary(path: Path) -> dict:
     if "stem_touches" not in result:
         raise SystemExit(f"{path} has no stem_touches: it was written before harvest_failures.py recorded them; "
                          "run harvest_failures.py on its policy again")
-    stems = start_stems(result["task_config"], result["seed"], result["episodes"])
+    stems = _stems_of(json.dumps(result["task_config"], sort_keys=True), result["seed"], result["episodes"])
     touched = touched_layouts(result["stem_touches"], stems["tilt_rad"], str(path))
     return {"failures": str(path), "policy": result["policy"], "success_rate": result["deterministic"]["success_rate"],
             "collision_rate": result["deterministic"]["collision_rate"], "touched": int(touched.sum()),
@@ -93,14 +100,24 @@ def main(failures: tuple[Path, ...], out: Path = Path("benchmarks/results/harves
 
 
 def _print(console: Console, summaries: list[dict]) -> None:
-    table = Table(title="harvest stem touches by the stem's lean towards the arm's start (touched / layouts)")
+    """A row per band of lean, a column per results file (its name less harvest_failures_):
+    the share of the band's layouts touched, with the band's layouts in a column of their
+    own where every file played the same ones."""
+    counts = [[band["layouts"] for band in s["by_lean"]] for s in summaries]
+    shared = all(c == counts[0] for c in counts)
+    table = Table(title="harvest stem touches by the stem's lean towards the arm's start")
     table.add_column("lean deg")
+    if shared:
+        table.add_column("layouts", justify="right")
     for summary in summaries:
-        table.add_column(f"{Path(summary['failures']).stem}\n{summary['touched']} touched", justify="right")
+        name = Path(summary["failures"]).stem.removeprefix("harvest_failures_")
+        table.add_column(f"{name}\n{summary['touched']} touched", justify="right")
     for i, band in enumerate(summaries[0]["by_lean"]):
         cells = [s["by_lean"][i] for s in summaries]
-        table.add_row(f"{band['lean_deg'][0]:.0f}-{band['lean_deg'][1]:.0f}",
-                      *("-" if c["touch_rate"] is None else f"{c['touch_rate']:.1%} of {c['layouts']}" for c in cells))
+        rates = ["-" if c["touch_rate"] is None else f"{c['touch_rate']:.1%}" + ("" if shared else f" of {c['layouts']}")
+                 for c in cells]
+        table.add_row(f"{band['lean_deg'][0]:.0f}-{band['lean_deg'][1]:.0f}", *([str(band["layouts"])] if shared else []),
+                      *rates)
     console.print(table)
 
 
