@@ -50,19 +50,25 @@ def scan_chunk(step: StepFn, counters: Callable[[Any], Metrics], length: int) ->
     return chunk
 
 
-def evaluate_actor(env: Env, act: Callable[[jax.Array], jax.Array], num_episodes: int, key: jax.Array) -> Metrics:
+def evaluate_actor(env: Env, act: Callable[[jax.Array], jax.Array], num_episodes: int, key: jax.Array,
+                   env_params: Any = None) -> Metrics:
     """Per-episode totals [num_episodes] (``make_evaluate``'s: ``score`` and every env
-    metric) of the policy ``act(obs [b, obs]) -> actions [b, act]`` on bare ``env``."""
-    return make_evaluate(env, lambda state: act(state.obs), num_episodes)(key)
+    metric) of the policy ``act(obs [b, obs]) -> actions [b, act]`` on bare ``env`` with its
+    traced ``env_params`` (None: ``env.default_params()``)."""
+    return make_evaluate(env, lambda state: act(state.obs), num_episodes)(key, env_params)
 
 
 @dataclasses.dataclass(frozen=True)
 class Chunked:
     """A learner's run cut into chunks, all functions pure.
 
-    ``init(key)`` the train state; ``chunk(state)`` ``chunk_train_steps`` train steps;
-    ``make_chunk(n)`` a chunk of ``n`` steps (for a remainder); ``evaluate(state, key)``
-    the deterministic policy's per-episode totals [eval_episodes] (``evaluate_actor``).
+    ``init(key, env_params=None)`` the train state; ``chunk(state)`` ``chunk_train_steps``
+    train steps; ``make_chunk(n)`` a chunk of ``n`` steps (for a remainder);
+    ``evaluate(state, key, env_params=None)`` the deterministic policy's per-episode totals
+    [eval_episodes] (``evaluate_actor``). ``env_params`` are the env's traced parameters
+    (None: its ``default_params()``, which a trace holds as constants); the chunk takes them
+    from the env states in ``state``. Passed as arguments, they let runs that differ only in
+    them (a reward weight, a gain) share every compiled program.
     """
 
     init: InitFn

@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 from mjx_harvest import checkpoints, registry, warm_start
@@ -44,7 +45,8 @@ class TrainingDiverged(RuntimeError):
 @dataclasses.dataclass
 class Compiled:
     """The programs of one run over its seeds (``over_seeds``), compiled ahead of time
-    (``compile_run``), and the shapes of its train state."""
+    (``compile_run``), and the shapes of its train state: ``init(keys)``, ``chunk(state)``,
+    ``evaluate(state, keys)``, the env's params bound into init and evaluate."""
 
     env: Env
     init: Callable
@@ -69,13 +71,17 @@ def state_like(spec: RunSpec, chunked: chunks.Chunked) -> Any:
 def trace_run(spec: RunSpec) -> tuple[Env, list[int], Any, dict[str, jax.stages.Traced]]:
     """Builds the run of ``spec`` and traces its programs over seeds one after the other:
     (env, chunk lengths, the train state's shapes [seeds, ...], {name: traced program}) with
-    the programs ``init``, ``chunk``, ``evaluate`` and, where the last chunk is shorter,
-    ``rest_chunk``. The state's shapes are init's traced output, so init is traced once."""
+    the programs ``init(keys, env_params)``, ``chunk(state)``, ``evaluate(state, keys,
+    env_params)`` and, where the last chunk is shorter, ``rest_chunk(state)``. The env's
+    traced params are arguments (``seed_env_params``), not constants: runs that differ only
+    in them lower to the same programs, which JAX's compilation cache then serves. The
+    state's shapes are init's traced output, so init is traced once."""
     env, chunked = build_run(spec)
     lengths = chunked.chunk_lengths()
-    traced = {"init": trace_program(chunked.init, spec.seeds, seed_keys(spec))}
+    params = seed_env_params(env, spec.seeds)
+    traced = {"init": trace_program(chunked.init, spec.seeds, seed_keys(spec), params)}
     like = traced["init"].out_info
-    later = {"chunk": (chunked.chunk, (like,)), "evaluate": (chunked.evaluate, (like, eval_keys(spec)))}
+    later = {"chunk": (chunked.chunk, (like,)), "evaluate": (chunked.evaluate, (like, eval_keys(spec), params))}
     if lengths[-1] != chunked.chunk_train_steps:
         later["rest_chunk"] = (chunked.make_chunk(lengths[-1]), (like,))
     traced.update({name: trace_program(program, spec.seeds, *args) for name, (program, args) in later.items()})
@@ -114,9 +120,16 @@ def compile_run(spec: RunSpec) -> Compiled:
     compiled in parallel (``compile_programs``)."""
     env, lengths, like, traced = trace_run(spec)
     executables = compile_programs({name: program.lower() for name, program in traced.items()})
-    return Compiled(env=env, init=executables["init"], chunk=executables["chunk"],
-                    rest_chunk=executables.get("rest_chunk"), evaluate=executables["evaluate"], lengths=lengths,
+    params = seed_env_params(env, spec.seeds)
+    return Compiled(env=env, init=lambda keys: executables["init"](keys, params), chunk=executables["chunk"],
+                    rest_chunk=executables.get("rest_chunk"),
+                    evaluate=lambda state, keys: executables["evaluate"](state, keys, params), lengths=lengths,
                     state_like=like)
+
+
+def seed_env_params(env: Env, seeds: int) -> Any:
+    """The env's traced default params, each leaf repeated over a leading seed axis [seeds, ...]."""
+    return jax.tree.map(lambda x: jnp.broadcast_to(x, (seeds, *jnp.shape(x))), env.default_params())
 
 
 def seed_keys(spec: RunSpec) -> jax.Array:

@@ -162,6 +162,27 @@ def test_one_seed_runs_the_program_as_its_vmap_does():
 
 
 @pytest.mark.parametrize("algo", ["sac", "ppo"])
+def test_runs_that_differ_in_a_traced_param_share_their_programs_and_keep_their_value(algo):
+    """Two runs that differ only in a traced task parameter (point_reach's max_speed) lower
+    every program to the same StableHLO, so the compilation cache serves the second; and
+    the second's compiled init and evaluation still run at its own value: the evaluation
+    equals one traced with that value as a constant (``chunked.evaluate``'s default)."""
+    fields = SAC_SMALL if algo == "sac" else PPO_SMALL
+    fast, slow = (spec_of(algo, fields, seeds=1, max_speed=speed) for speed in (1.0, 0.25))
+    texts = [{name: p.lower().as_text() for name, p in trainer.trace_run(spec)[3].items()} for spec in (fast, slow)]
+    assert texts[0] == texts[1]
+    compiled = trainer.compile_run(slow)
+    state = compiled.init(trainer.seed_keys(slow))
+    np.testing.assert_array_equal(state.env_state.params.max_speed, 0.25)
+    _, chunked = trainer.build_run(slow)
+    with_constant = jax.jit(trainer.over_seeds(chunked.evaluate, 1))(state, trainer.eval_keys(slow))
+    at_default = jax.jit(trainer.over_seeds(trainer.build_run(fast)[1].evaluate, 1))(state, trainer.eval_keys(slow))
+    got = compiled.evaluate(state, trainer.eval_keys(slow))
+    np.testing.assert_allclose(got["score"], with_constant["score"], rtol=1e-5)
+    assert not np.allclose(got["score"], at_default["score"], rtol=1e-3)
+
+
+@pytest.mark.parametrize("algo", ["sac", "ppo"])
 def test_exported_policy_acts_as_the_trained_one(algo, sac_runs, tmp_path):
     if algo == "sac":
         spec, run = sac_runs[0], sac_runs[1]

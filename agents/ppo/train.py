@@ -202,10 +202,12 @@ def init(
     config: PPOConfig,
     env: Env,
     key: jax.Array,
+    env_params: Any = None,
     networks: PPONetworks | None = None,
     optimizer: optax.GradientTransformation | None = None,
 ) -> TrainState:
-    """Fresh parameters, optimizer state, env state (``num_envs`` episodes) from ``key``.
+    """Fresh parameters, optimizer state, env state (``num_envs`` episodes with the env's
+    traced ``env_params``, None: its defaults) from ``key``.
 
     ``networks`` and ``optimizer`` default to ``make_networks`` / ``make_optimizer`` of
     ``config``. With ``normalize_obs`` the statistics start from the first observations.
@@ -214,7 +216,7 @@ def init(
     optimizer = make_optimizer(config) if optimizer is None else optimizer
     key, key_params, key_env = jax.random.split(key, 3)
     params = networks.init(key_params)
-    env_state = training_env(env, config.num_envs).reset(key_env)
+    env_state = training_env(env, config.num_envs).reset(key_env, env_params)
     obs_stats = init_stats(env.observation_size)
     if config.normalize_obs:
         obs_stats = update_stats(obs_stats, env_state.obs)
@@ -397,9 +399,11 @@ def deterministic_policy(config: PPOConfig, env: Env, train_state: TrainState) -
     return lambda obs: act(params, obs, jax.random.PRNGKey(0), True)
 
 
-def evaluate_policy(config: PPOConfig, env: Env, train_state: TrainState, key: jax.Array) -> dict[str, jax.Array]:
+def evaluate_policy(config: PPOConfig, env: Env, train_state: TrainState, key: jax.Array,
+                    env_params: Any = None) -> dict[str, jax.Array]:
     """Per-episode totals [eval_episodes] of the deterministic policy on bare ``env``."""
-    return chunks.evaluate_actor(env, deterministic_policy(config, env, train_state), config.eval_episodes, key)
+    return chunks.evaluate_actor(env, deterministic_policy(config, env, train_state), config.eval_episodes, key,
+                                 env_params)
 
 
 def make_chunked(config: PPOConfig, env: Env) -> chunks.Chunked:

@@ -220,11 +220,12 @@ def _observe(config: SACConfig, obs_stats: RunningStats, obs: jax.Array) -> jax.
     return normalize(obs_stats, obs) if config.normalize_obs else obs
 
 
-def init_state(setup: SACSetup, key: jax.Array) -> TrainState:
-    """Fresh networks, optimizers, an empty buffer and ``num_envs`` reset envs."""
+def init_state(setup: SACSetup, key: jax.Array, env_params: Any = None) -> TrainState:
+    """Fresh networks, optimizers, an empty buffer and ``num_envs`` envs reset with the
+    env's traced ``env_params`` (None: its defaults)."""
     key, net_key, env_key = jax.random.split(key, 3)
     actor_params, critic_params = setup.networks.init(net_key)
-    env_state = setup.env.reset(env_key)
+    env_state = setup.env.reset(env_key, env_params)
     obs_size, action_size = setup.networks.obs_size, setup.networks.action_size
     zero = jnp.zeros(())
     example = Transition(obs=jnp.zeros(obs_size), action=jnp.zeros(action_size), reward=zero,
@@ -398,9 +399,10 @@ def deterministic_policy(config: SACConfig, env: Env, ts: TrainState) -> Callabl
     return lambda obs: inference((obs_stats, ts.actor_params), obs, jax.random.PRNGKey(0), True)
 
 
-def evaluate_policy(config: SACConfig, env: Env, ts: TrainState, key: jax.Array) -> dict[str, jax.Array]:
+def evaluate_policy(config: SACConfig, env: Env, ts: TrainState, key: jax.Array,
+                    env_params: Any = None) -> dict[str, jax.Array]:
     """Per-episode totals [eval_episodes] of the deterministic policy on bare ``env``."""
-    return chunks.evaluate_actor(env, deterministic_policy(config, env, ts), config.eval_episodes, key)
+    return chunks.evaluate_actor(env, deterministic_policy(config, env, ts), config.eval_episodes, key, env_params)
 
 
 def make_chunked(config: SACConfig, env: Env) -> chunks.Chunked:
