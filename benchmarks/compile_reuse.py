@@ -17,8 +17,6 @@ is the first run's ``compile_s`` over the second's. Prints a table and writes
 import hashlib
 import json
 import os
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -27,6 +25,8 @@ from typing import Literal
 import tyro
 from rich.console import Console
 from rich.table import Table
+
+from fresh_process import row_from
 
 
 def measure_here(task: str, algo: str, preset: str, config: tuple[str, ...], override: tuple[str, ...],
@@ -58,14 +58,10 @@ def measure_here(task: str, algo: str, preset: str, config: tuple[str, ...], ove
 def measure_in_subprocess(task: str, algo: str, preset: str, config: tuple[str, ...], override: tuple[str, ...],
                           cache_dir: Path) -> dict:
     """``measure_here`` in a fresh interpreter; its row is the last line it prints."""
-    command = [sys.executable, str(Path(__file__).resolve()), "--task", task, "--algo", algo, "--preset", preset,
+    command = [str(Path(__file__).resolve()), "--task", task, "--algo", algo, "--preset", preset,
                "--cache-dir", str(cache_dir), *(("--config", *config) if config else ()),
                *(("--override", *override) if override else ())]
-    env = {k: v for k, v in os.environ.items() if k != "JAX_COMPILATION_CACHE_DIR"}  # only cache_dir's cache
-    done = subprocess.run(command, capture_output=True, text=True, env=env)
-    if done.returncode != 0:
-        raise SystemExit(f"the run with override {list(override)} failed:\n{done.stderr[-3000:]}")
-    return json.loads(done.stdout.strip().splitlines()[-1])
+    return row_from(command, f"the run with override {list(override)}")
 
 
 def print_table(console: Console, rows: list[dict], title: str) -> None:

@@ -15,8 +15,6 @@ writes ``benchmarks/results/compile_time.json``.
 
 import json
 import os
-import subprocess
-import sys
 import time
 from pathlib import Path
 from typing import Literal
@@ -24,6 +22,8 @@ from typing import Literal
 import tyro
 from rich.console import Console
 from rich.table import Table
+
+from fresh_process import row_from
 
 Mode = Literal["serial", "parallel"]
 
@@ -67,13 +67,9 @@ def measure_here(task: str, algo: str, preset: str, config: tuple[str, ...], mod
 
 def measure_in_subprocess(task: str, algo: str, preset: str, config: tuple[str, ...], mode: Mode) -> dict:
     """``measure_here`` in a fresh interpreter; its row is the last line it prints."""
-    command = [sys.executable, str(Path(__file__).resolve()), "--task", task, "--algo", algo, "--preset", preset,
+    command = [str(Path(__file__).resolve()), "--task", task, "--algo", algo, "--preset", preset,
                "--only", mode, *(("--config", *config) if config else ())]
-    env = {k: v for k, v in os.environ.items() if k != "JAX_COMPILATION_CACHE_DIR"}  # the persistent cache off
-    done = subprocess.run(command, capture_output=True, text=True, env=env)
-    if done.returncode != 0:
-        raise SystemExit(f"the {mode} measurement failed:\n{done.stderr[-3000:]}")
-    return json.loads(done.stdout.strip().splitlines()[-1])
+    return row_from(command, f"the {mode} measurement")  # the persistent cache off
 
 
 def print_table(console: Console, rows: list[dict], title: str) -> None:
