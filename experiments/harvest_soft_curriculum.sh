@@ -8,12 +8,32 @@
 # by experiments/harvest_ppo_cut.sh, compilation included, seed SEED (0). Stage A is trained
 # only where RUN_A holds no policy yet, so that one stage A serves several stage Bs: e.g.
 # SIGHT=false with the same TB, the blind control of a sight stage.
+# Sight changes the observation's size, so stage B's programs are not stage A's: while stage
+# A trains, a second process compiles them into the compilation cache (`train
+# --compile-only`, log in RUN_B/compile_ahead.log; PRECOMPILE=false: not), and stage B,
+# started once that has ended, loads them. The blind stage B shares stage A's programs
+# (r_c is traced) and needs none. The last line says how long the whole took, waits included.
 set -uo pipefail
 RUN_A=$1; RUN_B=$2; shift 2
 here=$(dirname "$0")
 soft=(end_on_collision=false leaves_collide=false)
+stage_b=("$RUN_B" --seed "${SEED:-0}" --init-from "$RUN_A" \
+  --override "${soft[@]}" "r_c=${RC:-20}" "observe_obstacles=${SIGHT:-true}" "$@")
+ahead=
 if [ ! -f "$RUN_A/policy.jaxexport" ]; then
-  TRAIN_S=${TA:-250} bash "$here/harvest_ppo_cut.sh" "$RUN_A" --seed "${SEED:-0}" --override "${soft[@]}" "$@" || exit
+  if [ "${SIGHT:-true}" = true ] && [ "${PRECOMPILE:-true}" = true ]; then
+    mkdir -p "$RUN_B"
+    XLA_PYTHON_CLIENT_PREALLOCATE=false bash "$here/harvest_ppo_cut.sh" "${stage_b[@]}" --compile-only \
+      > "$RUN_B/compile_ahead.log" 2>&1 &
+    ahead=$!
+  fi
+  TRAIN_S=${TA:-250} bash "$here/harvest_ppo_cut.sh" "$RUN_A" --seed "${SEED:-0}" --override "${soft[@]}" "$@" \
+    || { status=$?; [ -n "$ahead" ] && kill "$ahead"; exit "$status"; }
 fi
-TRAIN_S=${TB:-230} bash "$here/harvest_ppo_cut.sh" "$RUN_B" --seed "${SEED:-0}" --init-from "$RUN_A" \
-  --override "${soft[@]}" "r_c=${RC:-20}" "observe_obstacles=${SIGHT:-true}" "$@"
+if [ -n "$ahead" ] && ! wait "$ahead"; then
+  echo "compiling stage B ahead failed (RUN_B/compile_ahead.log): stage B compiles its programs itself"
+fi
+TRAIN_S=${TB:-230} bash "$here/harvest_ppo_cut.sh" "${stage_b[@]}"
+status=$?
+echo "the curriculum took ${SECONDS} s from its start to stage B's end (waits included)"
+exit "$status"

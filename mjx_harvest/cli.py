@@ -21,7 +21,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 from mjx_harvest import registry, train_presets
 from mjx_harvest.checkpoints import CheckpointError
-from mjx_harvest.compile_cache import enable_compile_cache
+from mjx_harvest.compile_cache import DEFAULT_CACHE_DIR, enable_compile_cache
 from mjx_harvest.envs import ball_balance_table, harvest_table
 from mjx_harvest.episode_trace import episode_ends, make_trace, plot_trace
 from mjx_harvest.evaluate import make_segments
@@ -29,7 +29,7 @@ from mjx_harvest.export import policy_info
 from mjx_harvest.overrides import parse_overrides
 from mjx_harvest.policies import EvalPolicy, resolve
 from mjx_harvest.run_dir import RunDir, RunSpec
-from mjx_harvest.trainer import TrainingDiverged, export_run, plot_curves, train_run
+from mjx_harvest.trainer import TrainingDiverged, compile_run, export_run, plot_curves, train_run
 
 console = Console()
 
@@ -185,6 +185,7 @@ def train(
     checkpoint_every: int = 1,
     eval_every: int = 5,
     time_limit_s: float = math.inf,
+    compile_only: bool = False,
 ) -> None:
     """Trains a policy; writes the run directory (config, metrics, TensorBoard, checkpoints,
     curves.png, the exported policy).
@@ -210,6 +211,10 @@ def train(
       time_limit_s: a wall-clock budget in seconds for this command, compilation included:
         stop after the chunk past which one more would end beyond it, evaluated,
         checkpointed, exported and plotted as a finished run is; --resume continues it.
+      compile_only: compile the programs of the run these options describe into the
+        compilation cache and stop, training nothing and writing no run directory; the run
+        itself, started later, then loads them. --init-from is not read (it changes no
+        program), so the next stage of a curriculum compiles while its source still trains.
     """
     enable_compile_cache()
     if checkpoint_every < 1 or eval_every < 0:
@@ -219,6 +224,8 @@ def train(
         raise SystemExit(f"--time-limit-s must be > 0 seconds, got {time_limit_s}")
     if resume is not None and init_from is not None:
         raise SystemExit("--resume continues a run and --init-from starts a new one: give one of them")
+    if resume is not None and compile_only:
+        raise SystemExit("--compile-only compiles a new run's programs: give that run's options, not --resume")
     if resume is not None:
         run_dir = RunDir(resume)
         spec = run_dir.read_spec()
@@ -228,6 +235,8 @@ def train(
         if task is None:
             raise SystemExit("name a task (e.g. `mjx-harvest train harvest`) or --resume RUN_DIR")
         spec = _new_spec(task, algo, seeds, seed, num_envs, total_env_steps, config, override, preset, init_from)
+        if compile_only:
+            return compile_ahead(spec)
         run_dir = RunDir(out or Path("runs") / f"{task}_{algo}")
     console.print(f"{'resuming' if resume else 'training'} {spec.task} with {spec.algo}, {spec.seeds} seed(s), "
                   f"{spec.algo_config.num_envs} envs each, {spec.algo_config.total_env_steps:,} env steps: {run_dir.root}")
@@ -243,6 +252,16 @@ def train(
         best = policy_info(run_dir.best_policy)
         console.print(f"the best evaluation (chunk {best['chunk'] + 1}, seed {best['seed']}, eval_score "
                       f"{best['evaluation']['eval_score']:.3f}) is exported to {run_dir.best_policy}")
+
+
+def compile_ahead(spec: RunSpec) -> None:
+    """Compiles ``spec``'s programs into the compilation cache (``train --compile-only``)."""
+    console.print(f"compiling {spec.task} with {spec.algo} ({spec.seeds} seed(s), {spec.algo_config.num_envs} envs "
+                  f"each) into the compilation cache {DEFAULT_CACHE_DIR}")
+    start = time.perf_counter()
+    compile_run(spec)
+    console.print(f"compiled in {time.perf_counter() - start:.0f} s; the run with these options loads its "
+                  "programs from the cache")
 
 
 def _new_spec(task, algo, seeds, seed, num_envs, total_env_steps, config, override, preset, init_from) -> RunSpec:

@@ -139,6 +139,64 @@ def test_cli_says_how_to_continue_a_run_the_time_limit_stopped(tmp_path, capsys)
     assert "".join(expected.split()) in said  # one chunk: 2 updates of 8 steps of 4 envs
 
 
+@pytest.fixture
+def cache_every_program():
+    """The compilation cache keeps programs of any compile time (point_reach's take under
+    the second ``enable_compile_cache`` asks for)."""
+    option = "jax_persistent_cache_min_compile_time_secs"
+    before = getattr(jax.config, option)
+    jax.config.update(option, 0.0)
+    yield
+    jax.config.update(option, before)
+
+
+CACHE_HIT, CACHE_MISS = "/jax/compilation_cache/cache_hits", "/jax/compilation_cache/cache_misses"
+
+
+def counting_cache_events(compile_run, seen: dict):
+    """``compile_run`` that adds to ``seen`` the compilation cache's hits and misses while it
+    compiles, and how many programs it compiled."""
+
+    def counted(spec):
+        def listen(event: str, **kwargs) -> None:
+            if event in (CACHE_HIT, CACHE_MISS):
+                seen[event] += 1
+
+        jax.monitoring.register_event_listener(listen)
+        try:
+            compiled = compile_run(spec)
+        finally:
+            jax.monitoring.unregister_event_listener(listen)
+        seen["programs"] += 3 + (compiled.rest_chunk is not None)
+        return compiled
+
+    return counted
+
+
+def test_compile_only_caches_the_programs_of_a_stage_whose_source_still_trains(tmp_path, capsys, monkeypatch,
+                                                                              cache_every_program):
+    """``train --compile-only`` with a curriculum stage's options, its --init-from not yet
+    trained, writes no run directory; the stage, started once its source has trained, then
+    finds every program it compiles in the compilation cache (no miss, a hit per program)."""
+    config = tuple(f"{k}={v}" for k, v in PPO_SMALL.items())
+    source, stage = tmp_path / "source", tmp_path / "stage"
+    options = dict(algo="ppo", config=config, override=("observe_distance=true",), init_from=source, out=stage)
+    cli.train("point_reach", compile_only=True, **options)
+    assert not stage.exists() and not source.exists()
+    assert "compiled in" in capsys.readouterr().out
+    cli.train("point_reach", algo="ppo", config=config, out=source)
+    seen = {CACHE_HIT: 0, CACHE_MISS: 0, "programs": 0}
+    monkeypatch.setattr(trainer, "compile_run", counting_cache_events(trainer.compile_run, seen))
+    cli.train("point_reach", **options)
+    assert (stage / "policy.jaxexport").exists()
+    assert seen[CACHE_MISS] == 0 and seen[CACHE_HIT] >= seen["programs"] >= 3
+
+
+def test_compile_only_refuses_resume(tmp_path):
+    with pytest.raises(SystemExit, match="--compile-only compiles a new run's programs"):
+        cli.train(resume=tmp_path, compile_only=True)
+
+
 def test_the_seeds_differ(sac_runs):
     summary = sac_runs[3]
     assert len(summary["eval_return"]) == 2 and summary["eval_return"][0] != summary["eval_return"][1]
