@@ -221,7 +221,8 @@ def train_run(run_dir: RunDir, spec: RunSpec | None = None, resume: bool = False
     display).
     The summary (also ``RUN_DIR/summary.json``): per-seed ``eval_return``, the ``best_seed``
     whose policy was exported, ``wall_clock_s`` (compilation included, summed over resumes),
-    ``env_steps`` (per seed) and ``finished`` (False where the time limit stopped it).
+    ``env_steps`` (per seed), ``finished`` (False where the time limit stopped it) and
+    ``compile_s`` (this call's seconds to its compiled programs, part of ``wall_clock_s``).
     """
     spec = run_dir.read_spec() if resume else spec
     if not resume:
@@ -232,8 +233,9 @@ def train_run(run_dir: RunDir, spec: RunSpec | None = None, resume: bool = False
     run_dir.summary.unlink(missing_ok=True)  # a stopped run's, until this one ends
     start = time.perf_counter()
     compiled = compile_run(spec)
+    compile_s = time.perf_counter() - start
     if on_compiled is not None:
-        on_compiled(time.perf_counter() - start)
+        on_compiled(compile_s)
     mgr = checkpoints.manager(run_dir.checkpoints)
     try:
         state, wall_before, final_eval, stopped = _run_chunks(run_dir, spec, compiled, mgr, resume, checkpoint_every,
@@ -241,7 +243,7 @@ def train_run(run_dir: RunDir, spec: RunSpec | None = None, resume: bool = False
     finally:
         mgr.close()
     return finish(run_dir, spec, compiled, state, wall_before + time.perf_counter() - start, final_eval,
-                  finished=not stopped)
+                  finished=not stopped, compile_s=compile_s)
 
 
 def _run_chunks(run_dir: RunDir, spec: RunSpec, compiled: Compiled, mgr, resume: bool, checkpoint_every: int,
@@ -293,10 +295,11 @@ def stops_before_next(began: float, computed: float, cycle_s: float, deadline: f
 
 
 def finish(run_dir: RunDir, spec: RunSpec, compiled: Compiled, state: Any, wall_clock_s: float,
-           final_eval: dict | None = None, finished: bool = True) -> dict:
+           final_eval: dict | None = None, finished: bool = True, compile_s: float | None = None) -> dict:
     """Exports the best seed's policy by ``final_eval`` (the final state's ``evaluate_seeds``,
     computed if not given), plots, writes ``summary.json`` (``finished``: False for a run
-    the time limit stopped)."""
+    the time limit stopped; ``compile_s``: this command's seconds from its start to its
+    programs compiled, part of ``wall_clock_s``)."""
     returns = (final_eval or evaluate_seeds(spec, compiled, state))["eval_score"]
     best = int(np.nanargmax(returns)) if not np.all(np.isnan(returns)) else 0
     export_seed(run_dir, spec, compiled.env, jax.tree.map(lambda x: x[best], state), best)
@@ -304,7 +307,7 @@ def finish(run_dir: RunDir, spec: RunSpec, compiled: Compiled, state: Any, wall_
     summary = {"task": spec.task, "algo": spec.algo, "seeds": spec.seeds,
                "eval_return": [None if math.isnan(r) else float(r) for r in returns], "best_seed": best,
                "wall_clock_s": wall_clock_s, "env_steps": int(np.asarray(state.env_steps)[best]),
-               "finished": finished}
+               "finished": finished, "compile_s": compile_s}
     run_dir.summary.write_text(json.dumps(summary, indent=2) + "\n")
     return summary
 

@@ -197,6 +197,11 @@ def test_compile_only_refuses_resume(tmp_path):
         cli.train(resume=tmp_path, compile_only=True)
 
 
+def test_the_summary_says_how_long_compilation_took(sac_runs):
+    summary = sac_runs[3]
+    assert 0 < summary["compile_s"] < summary["wall_clock_s"]
+
+
 def test_the_seeds_differ(sac_runs):
     summary = sac_runs[3]
     assert len(summary["eval_return"]) == 2 and summary["eval_return"][0] != summary["eval_return"][1]
