@@ -69,10 +69,10 @@ def stage_cells(stage: dict) -> list[str]:
 
 
 def print_table(console: Console, rows: list[dict], title: str) -> None:
-    """One row per curriculum: per stage seconds to compiled, env steps, wall clock."""
+    """One row per curriculum (``ahead``: stage B compiled beside stage A): per stage seconds
+    to compiled, env steps and wall clock, then the whole's seconds and env steps."""
     table = Table(title=title)
-    for col in ("compile ahead", "A compiled s", "A env steps", "A s", "B compiled s", "B env steps", "B s",
-                "total s", "env steps"):
+    for col in ("ahead", "A comp s", "A steps", "A s", "B comp s", "B steps", "B s", "total s", "steps"):
         table.add_column(col, justify="right")
     for r in rows:
         table.add_row("yes" if r["precompile"] else "no", *stage_cells(r["stage_a"]), *stage_cells(r["stage_b"]),
