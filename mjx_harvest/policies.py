@@ -30,7 +30,7 @@ class EvalPolicy(NamedTuple):
     exported policy) less its reward weights, {} for baselines; trained_reward: the reward
     weights it was trained with that differ from the task's defaults ({} for baselines),
     which the evaluation does not score with; training: how its run was trained, if known
-    (``RunDir.training``).
+    (``RunDir.lineage_training``: a warm-started run with its sources).
     """
 
     name: str
@@ -62,7 +62,7 @@ def _artifact(task: str, name: str, path: Path) -> EvalPolicy:
     if info["task"] != task:
         raise ValueError(f"the policy at {path} was trained on {info['task']!r}, not {task!r}")
     act = load_policy(artifact)
-    training = run.training() if run else info.get("training")  # a best-evaluated policy's own
+    training = run.lineage_training() if run else info.get("training")  # a best-evaluated policy's own
     plays, trained_reward = split_reward(task, info["task_config"])
     return EvalPolicy(name or info.get("run_dir", artifact.stem), lambda state: act(state.obs), {},
                       plays, training, trained_reward)

@@ -93,6 +93,38 @@ class RunDir:
         return {"algo": spec.algo, "seeds": spec.seeds, "wall_clock_s": last["wall_clock_s"],
                 "env_steps": last["env_steps"], "finished": False}
 
+    def lineage_training(self) -> dict | None:
+        """``training()`` of the policy as a whole. For a run warm-started (``init_from``) from
+        another, followed back to a run trained from fresh networks, ``stages`` lists each
+        run's ``{"run_dir", "wall_clock_s", "env_steps", "finished", "compile_s"}``, the first
+        trained first, and ``wall_clock_s`` (s) and ``env_steps`` (per seed) are their sums.
+        A source no longer on disk (looked for as given, then beside this run) heads the list
+        as ``{"run_dir", "missing": True}``, nothing of it counted. None before any chunk of
+        this run; ValueError for a chain of ``init_from`` that comes back to a run."""
+        own = self.training()
+        if own is None:
+            return None
+        stages = [_stage(self.root, own)]
+        run, seen = self, {self.root.resolve()}
+        while (source := run.read_spec().init_from) is not None:
+            found = next((RunDir(p) for p in (Path(source), run.root.parent / Path(source).name)
+                          if (p / "config.json").exists()), None)
+            before = found.training() if found else None
+            if before is None:
+                stages.insert(0, {"run_dir": source, "missing": True})
+                break
+            if found.root.resolve() in seen:
+                raise ValueError(f"{found.root} is warm-started from itself through init_from: fix its config.json")
+            seen.add(found.root.resolve())
+            stages.insert(0, _stage(found.root, before))
+            run = found
+        if len(stages) == 1:
+            return own
+        counted = [s for s in stages if not s.get("missing")]
+        own = {k: v for k, v in own.items() if k != "compile_s"}  # a stage's, in its entry
+        return {**own, "wall_clock_s": sum(s["wall_clock_s"] for s in counted),
+                "env_steps": sum(s["env_steps"] for s in counted), "stages": stages}
+
     def best_seed(self) -> int:
         """The seed the run exported (its summary's ``best_seed``), 0 for a run cut short."""
         return json.loads(self.summary.read_text())["best_seed"] if self.summary.exists() else 0
@@ -107,3 +139,9 @@ class RunDir:
             raise FileNotFoundError(f"{self.root} is not a run directory: it has no config.json "
                                     "(start a run with `mjx-harvest train TASK --out DIR`)")
         return RunSpec.from_json(json.loads(self.config.read_text()))
+
+
+def _stage(root: Path, training: dict) -> dict:
+    """One entry of ``RunDir.lineage_training``'s ``stages`` (``compile_s`` where the summary has it)."""
+    return {"run_dir": str(root), **{k: training[k] for k in ("wall_clock_s", "env_steps", "finished", "compile_s")
+                                     if k in training}}

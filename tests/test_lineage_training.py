@@ -1,0 +1,60 @@
+"""``RunDir.lineage_training``: a warm-started run's training with that of its sources, on
+run directories written by hand (a config and a summary each), checked against sums done
+by hand."""
+
+import json
+
+import pytest
+
+from mjx_harvest import cli
+from mjx_harvest.run_dir import RunDir, RunSpec
+
+
+def run_with_summary(root, wall_clock_s: float, env_steps: int, init_from=None, finished=False) -> RunDir:
+    """A point_reach PPO run directory at ``root`` whose summary says it trained
+    ``env_steps`` env steps in ``wall_clock_s`` seconds."""
+    run = RunDir(root)
+    run.write_spec(RunSpec.new("point_reach", "ppo", {}, {}, init_from=None if init_from is None else str(init_from)))
+    run.summary.write_text(json.dumps({"task": "point_reach", "algo": "ppo", "seeds": 1, "best_seed": 0,
+                                       "eval_return": [0.0], "wall_clock_s": wall_clock_s,
+                                       "env_steps": env_steps, "finished": finished}))
+    return run
+
+
+def test_a_fresh_run_is_its_own_training(tmp_path):
+    run = run_with_summary(tmp_path / "a", 231.0, 307_200)
+    assert run.lineage_training() == run.training()
+    assert "stages" not in run.lineage_training()
+
+
+def test_a_curriculum_sums_its_stages_first_trained_first(tmp_path):
+    a = run_with_summary(tmp_path / "a", 231.0, 307_200)
+    b = run_with_summary(tmp_path / "b", 311.0, 614_400, init_from=a.root)
+    c = run_with_summary(tmp_path / "c", 50.5, 102_400, init_from=b.root, finished=True)
+    whole = c.lineage_training()
+    assert whole["wall_clock_s"] == pytest.approx(592.5) and whole["env_steps"] == 1_024_000
+    assert whole["finished"] is True and whole["algo"] == "ppo" and whole["seeds"] == 1
+    assert [s["run_dir"] for s in whole["stages"]] == [str(a.root), str(b.root), str(c.root)]
+    assert [s["env_steps"] for s in whole["stages"]] == [307_200, 614_400, 102_400]
+    assert b.lineage_training()["wall_clock_s"] == pytest.approx(542.0)
+    assert cli._training_row(whole)["stages"] == whole["stages"]  # what eval writes under "training"
+
+
+def test_a_moved_curriculum_finds_its_source_beside_it(tmp_path):
+    """The source named as given is gone, but a run of its name lies beside this one."""
+    run_with_summary(tmp_path / "moved" / "a", 231.0, 307_200)
+    b = run_with_summary(tmp_path / "moved" / "b", 311.0, 614_400, init_from=tmp_path / "old" / "a")
+    assert b.lineage_training()["env_steps"] == 921_600
+
+
+def test_a_source_no_longer_on_disk_is_named_and_not_counted(tmp_path):
+    b = run_with_summary(tmp_path / "b", 311.0, 614_400, init_from=tmp_path / "gone")
+    whole = b.lineage_training()
+    assert whole["stages"][0] == {"run_dir": str(tmp_path / "gone"), "missing": True}
+    assert whole["wall_clock_s"] == 311.0 and whole["env_steps"] == 614_400
+
+
+def test_a_run_warm_started_from_itself_is_an_error(tmp_path):
+    a = run_with_summary(tmp_path / "a", 1.0, 10, init_from=tmp_path / "a")
+    with pytest.raises(ValueError, match="warm-started from itself"):
+        a.lineage_training()
