@@ -74,9 +74,9 @@ def evaluate(
     _say_reward_weights(chosen, env.config)
     enable_compile_cache()
     rows = _run_policies(task, overrides, chosen, episodes, seed, table.summarise)
-    table.print(rows, console)
-    out = out or Path("runs") / "eval" / f"{task}_table.json"
     training = {p.name: _training_row(p.training) for p in chosen if p.training}
+    table.print(rows, console, training)
+    out = out or Path("runs") / "eval" / f"{task}_table.json"
     table.update(out, rows, episodes, training)
     console.print(f"wrote {out}")
 

@@ -23,6 +23,16 @@ def _cell(row: dict | None, key: str, fmt: str) -> str:
     return "-" if value is None else fmt.format(value)
 
 
+def training_cell(training: dict | None) -> str:
+    """``training`` (``RunDir.lineage_training``) as e.g. '921,600 steps, 542 s, 2 stages, cut'
+    (env steps per seed; cut: stopped before its total); '-' for none."""
+    if training is None:
+        return "-"
+    stages = len(training.get("stages", [])) or 1
+    return ", ".join([f"{training['env_steps']:,} steps", f"{training['wall_clock_s']:.0f} s",
+                      *([f"{stages} stages"] if stages > 1 else []), *([] if training["finished"] else ["cut"])])
+
+
 class ResultsTable(NamedTuple):
     """title, columns, ``summarise(totals) -> row`` and the paper's rows by method name."""
 
@@ -31,18 +41,25 @@ class ResultsTable(NamedTuple):
     summarise: Callable[[dict[str, jax.Array]], dict[str, float]]
     paper: dict[str, dict]
 
-    def print(self, rows: dict[str, dict], console: Console | None = None) -> None:
-        """Prints our rows, each beside the paper's row of the same name."""
+    def print(self, rows: dict[str, dict], console: Console | None = None,
+              training: dict[str, dict] | None = None) -> None:
+        """Prints our rows, each beside the paper's row of the same name; with ``training``
+        (row name -> ``RunDir.lineage_training``), a column of how each trained row was
+        trained."""
+        training = training or {}
         table = Table(title=self.title)
         table.add_column("Method")
         table.add_column("Source")
         for _, title, _ in self.columns:
             table.add_column(title, justify="right")
+        if training:
+            table.add_column("Training")
         for name, row in rows.items():
-            table.add_row(name, "ours", *(_cell(row, k, f) for k, _, f in self.columns))
+            trained = [training_cell(training.get(name))] if training else []
+            table.add_row(name, "ours", *(_cell(row, k, f) for k, _, f in self.columns), *trained)
             if name in self.paper:
                 table.add_row("", "paper", *(_cell(self.paper[name], k, f) for k, _, f in self.columns),
-                              end_section=True)
+                              *([""] if training else []), end_section=True)
         (console or Console()).print(table)
 
     def update(self, path: Path, rows: dict[str, dict], episodes: int,

@@ -7,6 +7,7 @@ import json
 import pytest
 
 from mjx_harvest import cli
+from mjx_harvest.results_table import training_cell
 from mjx_harvest.run_dir import RunDir, RunSpec
 
 
@@ -58,3 +59,11 @@ def test_a_run_warm_started_from_itself_is_an_error(tmp_path):
     a = run_with_summary(tmp_path / "a", 1.0, 10, init_from=tmp_path / "a")
     with pytest.raises(ValueError, match="warm-started from itself"):
         a.lineage_training()
+
+
+def test_the_eval_table_says_how_each_row_was_trained(tmp_path):
+    a = run_with_summary(tmp_path / "a", 231.0, 307_200)
+    b = run_with_summary(tmp_path / "b", 311.4, 614_400, init_from=a.root)
+    assert training_cell(b.lineage_training()) == "921,600 steps, 542 s, 2 stages, cut"
+    assert training_cell({**a.training(), "finished": True}) == "307,200 steps, 231 s"
+    assert training_cell(None) == "-"
