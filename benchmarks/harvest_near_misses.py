@@ -26,7 +26,6 @@ hand's target or the arm's posture.
 """
 
 from pathlib import Path
-from typing import Literal
 
 import mjx_harvest  # noqa: F401  (sets the XLA flags before jax starts)
 import jax
@@ -38,28 +37,9 @@ from rich.table import Table
 
 from mjx_harvest.envs import harvest_table
 from mjx_harvest.evaluate import evaluate_layouts
+from mjx_harvest.nudge import NudgeDims, nudge_after_steps, nudge_components, nudged
 from mjx_harvest.policies import resolve
 from mjx_harvest.provenance import provenance, write_json
-
-
-def nudged(act, noise_std: float, after_steps: int = 0, dims: slice = slice(None)):
-    """The batched policy ``act(state) + noise_std * N(0, 1)``, clipped to [-1, 1], the noise
-    from agent step ``after_steps`` of the episode on (before it, ``act`` alone) and on the
-    action components ``dims`` only (the others as ``act`` gives them); the noise of
-    episode i at step t is drawn from its env key, i and t (for all components, whichever
-    ``dims`` keeps), so repeats of one layout at different batch positions get different
-    noise."""
-
-    def policy(state):
-        actions = act(state)
-        keys = jax.vmap(lambda k, i, t: jax.random.fold_in(jax.random.fold_in(k, i), t))(
-            state.info["key"], jnp.arange(actions.shape[0]), state.info["steps"])
-        noise = jax.vmap(lambda k: jax.random.normal(k, actions.shape[1:]))(keys)
-        late = (state.info["steps"] >= after_steps)[:, None]  # [batch, 1]
-        chosen = jnp.zeros(actions.shape[1:]).at[dims].set(1.0)  # [action]
-        return jnp.clip(actions + noise_std * noise * late * chosen, -1.0, 1.0)
-
-    return policy
 
 
 def summarise_nudges(trials: dict, failed: np.ndarray, num_trials: int, episodes: int) -> dict:
@@ -86,12 +66,8 @@ def any_nudge(passes: dict, episodes: int) -> dict:
             "best_of_all_trials_success_rate": (episodes - harvested.shape[1] + rescued) / episodes}
 
 
-NUDGE_DIMS = {"all": slice(None), "target": slice(0, 3), "null": slice(3, None)}
-"""``--nudge-dims``: the harvest action's components ``[x_desired (3), tau_null (7)]``."""
-
-
 def main(policy: str, episodes: int = 128, trials: int = 32, noise_stds: tuple[float, ...] = (0.1, 0.25, 0.5),
-         nudge_after_s: float = 0.0, nudge_dims: Literal["all", "target", "null"] = "all", seed: int = 0,
+         nudge_after_s: float = 0.0, nudge_dims: NudgeDims = "all", seed: int = 0,
          out: Path = Path("benchmarks/results/harvest_near_misses.json")) -> None:
     """Plays the policy on ``episodes`` layouts, then its failures ``trials`` times nudged.
 
@@ -116,11 +92,11 @@ def main(policy: str, episodes: int = 128, trials: int = 32, noise_stds: tuple[f
     except (ValueError, FileNotFoundError) as error:
         raise SystemExit(str(error)) from error
     env = mjx_harvest.make("harvest", **choice.task_config)
-    if not 0 <= nudge_after_s < env.config.episode_s:
-        raise SystemExit(f"--nudge-after-s must lie in [0, {env.config.episode_s:g}) s, the episode, got {nudge_after_s}")
-    if nudge_dims == "null" and not env.config.null_space:
-        raise SystemExit("--nudge-dims null needs a policy with null-space torques; this one acts with x_desired only")
-    after_steps = round(nudge_after_s / env.config.control_dt_s)
+    try:
+        after_steps = nudge_after_steps(env.config, nudge_after_s)
+        dims = nudge_components("harvest", env.config, nudge_dims)
+    except ValueError as error:
+        raise SystemExit(str(error)) from error
     params = env.default_params().replace(**choice.param_overrides)
     keys = jax.random.split(jax.random.PRNGKey(seed), episodes)
     console = Console()
@@ -128,7 +104,6 @@ def main(policy: str, episodes: int = 128, trials: int = 32, noise_stds: tuple[f
         first = jax.device_get(jax.jit(lambda k: evaluate_layouts(env, choice.policy, k, params))(keys))
     failed = np.flatnonzero(np.asarray(first["success"]) <= 0)
     repeats = jnp.repeat(keys[failed], trials, axis=0)
-    dims = NUDGE_DIMS[nudge_dims]
     play = jax.jit(lambda k, std: evaluate_layouts(env, nudged(choice.policy, std, after_steps, dims), k, params))
     passes = {}
     for std in noise_stds:

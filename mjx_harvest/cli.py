@@ -26,6 +26,7 @@ from mjx_harvest.envs import ball_balance_table, harvest_table
 from mjx_harvest.episode_trace import episode_ends, make_trace, plot_trace
 from mjx_harvest.evaluate import make_segments
 from mjx_harvest.export import policy_info
+from mjx_harvest.nudge import NudgeDims, nudge_after_steps, nudge_components, nudged
 from mjx_harvest.overrides import parse_overrides
 from mjx_harvest.policies import EvalPolicy, resolve
 from mjx_harvest.run_dir import RunDir, RunSpec
@@ -47,6 +48,9 @@ def evaluate(
     seed: int = 0,
     override: tuple[str, ...] = (),
     out: Path | None = None,
+    nudge_std: float = 0.0,
+    nudge_after_s: float = 0.0,
+    nudge_dims: NudgeDims = "all",
 ) -> None:
     """Evaluates policies over batched episodes and prints the results table.
 
@@ -61,9 +65,16 @@ def evaluate(
       override: task config overrides as key=value (e.g. n_branches=2 kp=50.0), for every policy.
       out: results JSON to write or update (default runs/eval/TASK_table.json; the published tables are
         benchmarks/results/TASK_table.json, which the experiments/ scripts name).
+      nudge_std: > 0: every policy plays with Gaussian noise of this std (action units) added to its actions
+        (clipped to [-1, 1]), a rule beside the policy (mjx_harvest/nudge.py); each row names its nudge.
+      nudge_after_s: the episode time [s] from which on the nudge is added (e.g. 3: only to an arm that has
+        not harvested by then).
+      nudge_dims: the action components nudged: all; for harvest also target (x_desired) or null (tau_null).
     """
     if episodes < 1:
         raise SystemExit(f"--episodes must be >= 1, got {episodes}")
+    if not nudge_std >= 0:
+        raise SystemExit(f"--nudge-std must be >= 0, got {nudge_std}")
     if task not in TASK_TABLES:
         raise SystemExit(f"task {task!r} has no results table to evaluate into; tasks with one: "
                          f"{', '.join(TASK_TABLES)}")
@@ -71,9 +82,16 @@ def evaluate(
     overrides = parse_overrides(override)
     env = registry.make(task, **overrides)
     chosen = [resolve(task, text, env) for text in policy]
+    nudge = {"std": nudge_std, "after_s": nudge_after_s, "dims": nudge_dims}
+    if nudge_std > 0:
+        chosen = [_nudge(task, choice, overrides, nudge) for choice in chosen]
+        console.print(f"every policy plays nudged: noise of std {nudge_std:g} on {nudge_dims} of its actions from "
+                      f"{nudge_after_s:g} s on (a rule beside the policy)")
     _say_reward_weights(chosen, env.config)
     enable_compile_cache()
     rows = _run_policies(task, overrides, chosen, episodes, seed, table.summarise)
+    if nudge_std > 0:
+        rows = {name: {**row, "nudge": nudge} for name, row in rows.items()}
     training = {p.name: _training_row(p.training) for p in chosen if p.training}
     table.print(rows, console, training)
     out = out or Path("runs") / "eval" / f"{task}_table.json"
@@ -126,6 +144,15 @@ def trace(
         console.print(f"{choice.name}: episodes ran {ends} s (of {steps * dt:.2f} s traced)")
     out = plot_trace(traces, dt_s, out or Path("runs") / "eval" / f"{task}_trace.png", quantities)
     console.print(f"wrote {out}")
+
+
+def _nudge(task: str, choice: EvalPolicy, overrides: dict, nudge: dict) -> EvalPolicy:
+    """``choice`` playing ``nudged`` by ``nudge`` (std, after_s, dims), checked against the
+    task config it plays in."""
+    config = registry.make_config(task, **{**choice.task_config, **overrides})
+    after_steps = nudge_after_steps(config, nudge["after_s"])
+    dims = nudge_components(task, config, nudge["dims"])
+    return choice._replace(policy=nudged(choice.policy, nudge["std"], after_steps, dims))
 
 
 def _say_reward_weights(chosen: list[EvalPolicy], config) -> None:

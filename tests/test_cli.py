@@ -70,6 +70,17 @@ def test_an_exported_zero_policy_matches_the_osc_baseline(eval_run):
             assert rows[name][key] == pytest.approx(rows["osc"][key], rel=1e-5, abs=1e-6), (name, key)
 
 
+def test_eval_nudges_every_policy_and_names_the_nudge(eval_run, tmp_path):
+    """Noise on the posture torques moves the arm off the OSC's path on the same layouts:
+    the energy differs from the un-nudged osc row, and the row says how it was nudged."""
+    out = tmp_path / "nudged.json"
+    cli.evaluate("harvest", policy=("osc",), episodes=4, override=FAST, out=out, nudge_std=0.5, nudge_dims="null")
+    row = json.loads(out.read_text())["rows"]["osc"]
+    assert row["nudge"] == {"std": 0.5, "after_s": 0.0, "dims": "null"}
+    assert abs(row["energy_j"] - eval_run[1]["rows"]["osc"]["energy_j"]) > 0.01 * eval_run[1]["rows"]["osc"]["energy_j"]
+    assert "nudge" not in eval_run[1]["rows"]["osc"]
+
+
 def test_a_policy_plays_in_its_training_config_less_its_reward_weights():
     trained = {"n_leaves": 0, "observe_obstacles": True, "k_t": 0.3, "k_e": 0.045, "r_c": 10.0}
     plays, reward = policies.split_reward("harvest", trained)
@@ -92,6 +103,9 @@ def test_eval_says_which_reward_weights_score_a_reweighted_policy(capsys):
         (dict(task="harvset"), "tasks with one: harvest, ball_balance"),
         (dict(task="harvest", episodes=0), "--episodes must be >= 1"),
         (dict(task="harvest", override=("kp",)), "key=value"),
+        (dict(task="harvest", nudge_std=-0.1), "--nudge-std must be >= 0"),
+        (dict(task="harvest", nudge_std=0.1, nudge_after_s=12.0), r"--nudge-after-s must lie in \[0, 10\) s"),
+        (dict(task="ball_balance", policy=("pd",), nudge_std=0.1, nudge_dims="null"), "for ball_balance use all"),
     ],
 )
 def test_eval_rejects_bad_input(kwargs, message):
