@@ -85,8 +85,8 @@ def evaluate(
     nudge = {"std": nudge_std, "after_s": nudge_after_s, "dims": nudge_dims}
     if nudge_std > 0:
         chosen = [_nudge(task, choice, overrides, nudge) for choice in chosen]
-        console.print(f"every policy plays nudged: noise of std {nudge_std:g} on {nudge_dims} of its actions from "
-                      f"{nudge_after_s:g} s on (a rule beside the policy)")
+        console.print(f"every policy plays nudged: noise of std {nudge_std:g} from {nudge_after_s:g} s on, on "
+                      f"--nudge-dims {nudge_dims} (a rule beside the policy)")
     _say_reward_weights(chosen, env.config)
     enable_compile_cache()
     rows = _run_policies(task, overrides, chosen, episodes, seed, table.summarise)
