@@ -57,7 +57,7 @@ def test_nudge_settings_are_checked_against_the_task():
     harvest = HarvestConfig()
     assert nudge_components("harvest", harvest, "null") == slice(3, None)
     assert nudge_components("ball_balance", None, "all") == slice(None)
-    assert nudge_after_steps(harvest, 3.0) == round(3.0 / harvest.control_dt_s)
+    assert nudge_after_steps(harvest, 3.0) == 6  # agent steps of 0.5 s
     with pytest.raises(ValueError, match="for ball_balance use all"):
         nudge_components("ball_balance", None, "null")
     with pytest.raises(ValueError, match="null-space torques"):
