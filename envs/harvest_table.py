@@ -4,7 +4,7 @@ import jax
 import numpy as np
 
 from mjx_harvest.envs.harvest_scene import COLLISION_KINDS
-from mjx_harvest.results_table import ResultsTable
+from mjx_harvest.results_table import ResultsTable, standard_error
 
 # The paper's Table I: score, energy [J], time [s], success rate, collision rate.
 PAPER_TABLE_I = {
@@ -19,15 +19,16 @@ COLUMNS = (("score", "Score", "{:.3f}"), ("energy_j", "Energy [J]", "{:.1f}"), (
 
 
 def summarise(totals: dict[str, jax.Array]) -> dict[str, float]:
-    """A table row from per-episode totals (``make_evaluate``'s output)."""
+    """A table row from per-episode totals (``make_evaluate``'s output): means over the
+    episodes, the energy, time, success and collision rates each with its standard error."""
     t = {k: np.asarray(v, dtype=np.float64) for k, v in totals.items()}
+    per_episode = {"energy_j": t["energy_j"], "time_s": t["time_s"], "success_rate": t["success"] > 0,
+                   "collision_rate": t["collision"] > 0}
     return {
         "score": float(t["score"].mean()),
         "score_std": float(t["score"].std()),
-        "energy_j": float(t["energy_j"].mean()),
-        "time_s": float(t["time_s"].mean()),
-        "success_rate": float((t["success"] > 0).mean()),
-        "collision_rate": float((t["collision"] > 0).mean()),
+        **{k: float(v.mean()) for k, v in per_episode.items()},
+        **{f"{k}_se": standard_error(v) for k, v in per_episode.items()},
         # The share of episodes whose first collision touched each kind (one contact may touch two).
         "collision_rate_by_kind": {k: float((t[f"collision_{k}"] > 0).mean()) for k in COLLISION_KINDS},
         "nan_action_episodes": int((t["nan_action"] > 0).sum()),

@@ -2,7 +2,8 @@
 
 Each task with an evaluation table gives a ``ResultsTable``: how to turn per-episode
 totals (``evaluate.make_evaluate``'s output) into a row, which columns to print and the
-paper's rows of the same names.
+paper's rows of the same names. A row's ``KEY_se`` is the standard error of its ``KEY`` over
+the episodes; the printed table shows it beside the value.
 """
 
 import json
@@ -10,6 +11,7 @@ from pathlib import Path
 from typing import Callable, NamedTuple
 
 import jax
+import numpy as np
 from rich.console import Console
 from rich.table import Table
 
@@ -18,9 +20,20 @@ from mjx_harvest.provenance import provenance, write_json
 Column = tuple[str, str, str]  # (row key, title, format)
 
 
+def standard_error(values: np.ndarray) -> float:
+    """The standard error of the mean of ``values`` [episodes]: their std over the square
+    root of their number; for 0/1 values (a rate p over n episodes) sqrt(p (1 - p) / n)."""
+    return float(np.std(values) / np.sqrt(np.size(values)))
+
+
 def _cell(row: dict | None, key: str, fmt: str) -> str:
+    """``row[key]`` formatted, with `` ± `` its standard error ``row[key + '_se']`` where the
+    row has one; '-' where it has no value."""
     value = None if row is None else row.get(key)
-    return "-" if value is None else fmt.format(value)
+    if value is None:
+        return "-"
+    se = row.get(f"{key}_se")
+    return fmt.format(value) if se is None else f"{fmt.format(value)} ± {fmt.format(se)}"
 
 
 def training_cell(training: dict | None) -> str:
