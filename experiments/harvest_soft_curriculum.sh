@@ -11,9 +11,11 @@
 # SIGHT=false with the same TB, the blind control of a sight stage.
 # Sight changes the observation's size, so stage B's programs are not stage A's: while stage
 # A trains, a second process compiles them into the compilation cache (`train
-# --compile-only`, log in RUN_B/compile_ahead.log; PRECOMPILE=false: not), and stage B,
-# started once that has ended, loads them. The blind stage B shares stage A's programs
-# (r_c is traced) and needs none. The last line says how long the whole took, waits included.
+# --compile-only`, log in RUN_B/compile_ahead.log), and stage B, started once that has
+# ended, loads them. PRECOMPILE=auto (the default) does so where SIGHT=true; true: also for
+# a blind stage B whose B_OVERRIDES change the programs (a static field such as
+# observe_time); false: never. The blind stage B at other reward weights shares stage A's
+# programs (r_c and k_e are traced) and needs none. The last line says how long the whole took, waits included.
 # SCORE=FILE then scores stage B's policy on the soft reading over EPISODES (1000) layouts
 # into the results JSON FILE, as row RUN_B's name and, with the late posture nudge (std 0.15
 # on tau_null from 3 s on), as NAME_nudged; its training row counts both stages.
@@ -25,7 +27,9 @@ stage_b=("$RUN_B" --seed "${SEED:-0}" --init-from "$RUN_A" \
   --override "${soft[@]}" "r_c=${RC:-20}" "observe_obstacles=${SIGHT:-true}" ${B_OVERRIDES:-} "$@")
 ahead=
 if [ ! -f "$RUN_A/policy.jaxexport" ]; then
-  if [ "${SIGHT:-true}" = true ] && [ "${PRECOMPILE:-true}" = true ]; then
+  precompile=${PRECOMPILE:-auto}
+  [ "$precompile" = auto ] && precompile=${SIGHT:-true}
+  if [ "$precompile" = true ]; then
     mkdir -p "$RUN_B"
     XLA_PYTHON_CLIENT_PREALLOCATE=false bash "$here/harvest_ppo_cut.sh" "${stage_b[@]}" --compile-only \
       > "$RUN_B/compile_ahead.log" 2>&1 &
