@@ -15,7 +15,8 @@
 # ended, loads them. PRECOMPILE=auto (the default) does so where SIGHT=true; true: also for
 # a blind stage B whose B_OVERRIDES change the programs (a static field such as
 # observe_time); false: never. The blind stage B at other reward weights shares stage A's
-# programs (r_c and k_e are traced) and needs none. The last line says how long the whole took, waits included.
+# programs (r_c and k_e are traced) and needs none. The last line says how long the whole
+# took, waits included.
 # SCORE=FILE then scores stage B's policy on the soft reading over EPISODES (1000) layouts
 # into the results JSON FILE, as row RUN_B's name and, with the late posture nudge (std 0.15
 # on tau_null from 3 s on), as NAME_nudged; its training row counts both stages.
