@@ -1,0 +1,93 @@
+"""Learning curves of a scored curriculum, both stages end to end, against the paper's bounds.
+
+A results JSON written by ``experiments/harvest_soft_curriculum.sh`` (with ``SCORE=FILE``)
+and completed with each stage's in-training evaluations (``training.ROW.stages[i]
+.evaluations``: ``env_steps``, ``success``, ``collision``, ``energy_j`` of 256 episodes)
+holds every stage of every curriculum. This script joins each curriculum's stages into one
+curve (env steps counted from stage A's start), one line per curriculum, one panel per
+measure, with the target as a dashed line (``TARGETS``: the paper's OSC + RL row, with
+collisions at most 1%, the bounds the project trains for) and the 1000-layout scores of
+the curriculum's rows (the policy alone and, where scored, ``NAME_nudged``) as marks at its
+last env step. Writes a PNG.
+
+    python benchmarks/curriculum_curves.py benchmarks/results/harvest_soft_rc20_ke095_10min_gpu.json \\
+      --out docs/harvest_soft_rc20_ke095_curves.png
+"""
+
+import json
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import tyro  # noqa: E402
+from matplotlib.ticker import PercentFormatter  # noqa: E402
+
+MEASURES = {"success": "success_rate", "collision": "collision_rate", "energy_j": "energy_j"}
+TARGETS = {"success": (0.98, "at least"), "collision": (0.01, "at most"), "energy_j": (31.5, "at most")}
+TITLES = {"success": "success", "collision": "collisions", "energy_j": "energy [J]"}
+NUDGED = "_nudged"
+
+
+def curriculum_curve(stages: list[dict]) -> list[dict]:
+    """The stages' evaluations in order, each ``env_steps`` counted from the first stage's
+    start: a stage's own count plus the env steps of the stages before it."""
+    curve, before = [], 0
+    for stage in stages:
+        curve += [{**e, "env_steps": before + e["env_steps"]} for e in stage["evaluations"]]
+        before += stage["env_steps"]
+    return curve
+
+
+def curriculum_names(table: dict) -> list[str]:
+    """The rows of ``table`` that are curricula of their own (not ``NAME_nudged``) and whose
+    training lists its stages' evaluations; SystemExit naming the file's lack otherwise."""
+    training = table.get("training", {})
+    names = [n for n, t in training.items()
+             if not n.endswith(NUDGED) and all("evaluations" in s for s in t.get("stages", [{}]))]
+    if not names:
+        raise SystemExit("no training row lists its stages' evaluations (training.ROW.stages[i].evaluations)")
+    return names
+
+
+def curves_figure(table: dict, title: str) -> plt.Figure:
+    """One panel per measure of ``MEASURES``; see the module's docstring."""
+    fig, axes = plt.subplots(1, len(MEASURES), figsize=(4.2 * len(MEASURES), 3.2), layout="constrained")
+    for name in curriculum_names(table):
+        curve = curriculum_curve(table["training"][name]["stages"])
+        end = curve[-1]["env_steps"]
+        for ax, (measure, row_key) in zip(axes, MEASURES.items()):
+            line, = ax.plot([e["env_steps"] for e in curve], [e[measure] for e in curve], marker="o",
+                            markersize=3, label=f"{name} (256 episodes)")
+            for suffix, marker in (("", "s"), (NUDGED, "*")):
+                row = table["rows"].get(name + suffix)
+                if row is not None:
+                    ax.plot(end, row[row_key], marker=marker, markersize=9, color=line.get_color(),
+                            linestyle="none", label=f"{name + suffix} (1000 layouts)")
+    for ax, measure in zip(axes, MEASURES):
+        bound, side = TARGETS[measure]
+        ax.axhline(bound, color="black", linestyle="--", linewidth=1, label="target")
+        ax.set_title(f"{TITLES[measure]}, target {side} {bound:g}", fontsize=10)
+        if measure != "energy_j":
+            ax.yaxis.set_major_formatter(PercentFormatter(1.0))
+        ax.set_xlabel("env steps from stage A's start")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=6)
+    fig.suptitle(title)
+    return fig
+
+
+def main(results: tyro.conf.Positional[Path], out: Path, title: str = "") -> None:
+    """Writes the curves of the curricula in ``results`` (a results JSON) to the PNG ``out``."""
+    if not results.is_file():
+        raise SystemExit(f"no results file {results}: pass a JSON of benchmarks/results/")
+    fig = curves_figure(json.loads(results.read_text()), title or results.name)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    tyro.cli(main)
