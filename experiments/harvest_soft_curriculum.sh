@@ -18,8 +18,9 @@
 # programs (r_c and k_e are traced) and needs none. The last line says how long the whole
 # took, waits included.
 # SCORE=FILE then scores stage B's policy on the soft reading over EPISODES (1000) layouts
-# into the results JSON FILE, as row RUN_B's name and, with the late posture nudge (std 0.15
-# on tau_null from 3 s on), as NAME_nudged; its training row counts both stages.
+# of seed LAYOUT_SEED (0, the published tables' layouts) into the results JSON FILE, as row
+# RUN_B's name and, with the late posture nudge (std 0.15 on tau_null from 3 s on), as
+# NAME_nudged; its training row counts both stages.
 set -uo pipefail
 RUN_A=$1; RUN_B=$2; shift 2
 here=$(dirname "$0")
@@ -47,7 +48,8 @@ status=$?
 echo "the curriculum took ${SECONDS} s from its start to stage B's end (waits included)"
 if [ "$status" -eq 0 ] && [ -n "${SCORE:-}" ]; then
   name=$(basename "$RUN_B")
-  score=(python -m mjx_harvest eval harvest --episodes "${EPISODES:-1000}" --override "${soft[@]}" --out "$SCORE")
+  score=(python -m mjx_harvest eval harvest --episodes "${EPISODES:-1000}" --seed "${LAYOUT_SEED:-0}"
+         --override "${soft[@]}" --out "$SCORE")
   "${score[@]}" --policy "$name=$RUN_B" \
     && "${score[@]}" --policy "${name}_nudged=$RUN_B" --nudge-std 0.15 --nudge-after-s 3 --nudge-dims null
   status=$?
