@@ -96,15 +96,16 @@ class RunDir:
     def lineage_training(self) -> dict | None:
         """``training()`` of the policy as a whole. For a run warm-started (``init_from``) from
         another, followed back to a run trained from fresh networks, ``stages`` lists each
-        run's ``{"run_dir", "wall_clock_s", "env_steps", "finished", "compile_s"}``, the first
-        trained first, and ``wall_clock_s`` (s) and ``env_steps`` (per seed) are their sums.
+        run's ``{"run_dir", "wall_clock_s", "env_steps", "finished", "compile_s",
+        "evaluations"}`` (``evaluations()``, where it has any), the first trained first, and
+        ``wall_clock_s`` (s) and ``env_steps`` (per seed) are their sums.
         A source no longer on disk (looked for as given, then beside this run) heads the list
         as ``{"run_dir", "missing": True}``, nothing of it counted. None before any chunk of
         this run; ValueError for a chain of ``init_from`` that comes back to a run."""
         own = self.training()
         if own is None:
             return None
-        stages = [_stage(self.root, own)]
+        stages = [_stage(self, own)]
         run, seen = self, {self.root.resolve()}
         while (source := run.read_spec().init_from) is not None:
             found = next((RunDir(p) for p in (Path(source), run.root.parent / Path(source).name)
@@ -116,7 +117,7 @@ class RunDir:
             if found.root.resolve() in seen:
                 raise ValueError(f"{found.root} is warm-started from itself through init_from: fix its config.json")
             seen.add(found.root.resolve())
-            stages.insert(0, _stage(found.root, before))
+            stages.insert(0, _stage(found, before))
             run = found
         if len(stages) == 1:
             return own
@@ -124,6 +125,16 @@ class RunDir:
         own = {k: v for k, v in own.items() if k != "compile_s"}  # a stage's, in its entry
         return {**own, "wall_clock_s": sum(s["wall_clock_s"] for s in counted),
                 "env_steps": sum(s["env_steps"] for s in counted), "stages": stages}
+
+    def evaluations(self) -> list[dict]:
+        """The in-training evaluations of the seed the run exports (``best_seed``), chunk by
+        chunk: ``{"env_steps", "wall_clock_s", NAME: value}`` for each ``eval_NAME`` of the
+        chunk's ``metrics.jsonl`` row (e.g. ``success``, ``energy_j`` for harvest); the
+        chunks logged without an evaluation left out."""
+        seed = self.best_seed()
+        return [{"env_steps": row["env_steps"], "wall_clock_s": row["wall_clock_s"],
+                 **{k.removeprefix("eval_"): v for k, v in row.items() if k.startswith("eval_")}}
+                for row in read_rows(self.metrics) if row["seed"] == seed and any(k.startswith("eval_") for k in row)]
 
     def best_seed(self) -> int:
         """The seed the run exported (its summary's ``best_seed``), 0 for a run cut short."""
@@ -141,7 +152,9 @@ class RunDir:
         return RunSpec.from_json(json.loads(self.config.read_text()))
 
 
-def _stage(root: Path, training: dict) -> dict:
-    """One entry of ``RunDir.lineage_training``'s ``stages`` (``compile_s`` where the summary has it)."""
-    return {"run_dir": str(root), **{k: training[k] for k in ("wall_clock_s", "env_steps", "finished", "compile_s")
-                                     if k in training}}
+def _stage(run: RunDir, training: dict) -> dict:
+    """One entry of ``RunDir.lineage_training``'s ``stages`` (``compile_s`` where the summary
+    has it, ``evaluations`` where the run logged any)."""
+    evaluations = run.evaluations()
+    return {"run_dir": str(run.root), **{k: training[k] for k in ("wall_clock_s", "env_steps", "finished", "compile_s")
+                                         if k in training}, **({"evaluations": evaluations} if evaluations else {})}

@@ -11,12 +11,13 @@ from mjx_harvest.results_table import training_cell
 from mjx_harvest.run_dir import RunDir, RunSpec
 
 
-def run_with_summary(root, wall_clock_s: float, env_steps: int, init_from=None, finished=False) -> RunDir:
+def run_with_summary(root, wall_clock_s: float, env_steps: int, init_from=None, finished=False,
+                     best_seed=0) -> RunDir:
     """A point_reach PPO run directory at ``root`` whose summary says it trained
-    ``env_steps`` env steps in ``wall_clock_s`` seconds."""
+    ``env_steps`` env steps in ``wall_clock_s`` seconds and exported seed ``best_seed``."""
     run = RunDir(root)
     run.write_spec(RunSpec.new("point_reach", "ppo", {}, {}, init_from=None if init_from is None else str(init_from)))
-    run.summary.write_text(json.dumps({"task": "point_reach", "algo": "ppo", "seeds": 1, "best_seed": 0,
+    run.summary.write_text(json.dumps({"task": "point_reach", "algo": "ppo", "seeds": 1, "best_seed": best_seed,
                                        "eval_return": [0.0], "wall_clock_s": wall_clock_s,
                                        "env_steps": env_steps, "finished": finished}))
     return run
@@ -39,6 +40,19 @@ def test_a_curriculum_sums_its_stages_first_trained_first(tmp_path):
     assert [s["env_steps"] for s in whole["stages"]] == [307_200, 614_400, 102_400]
     assert b.lineage_training()["wall_clock_s"] == pytest.approx(542.0)
     assert cli._training_row(whole)["stages"] == whole["stages"]  # what eval writes under "training"
+
+
+def test_each_stage_lists_the_exported_seeds_evaluations(tmp_path):
+    a = run_with_summary(tmp_path / "a", 231.0, 307_200, best_seed=1)
+    rows = [{"chunk": 0, "seed": 0, "env_steps": 100, "wall_clock_s": 5.0, "episode_return": -1.0, "eval_success": 0.1},
+            {"chunk": 0, "seed": 1, "env_steps": 100, "wall_clock_s": 5.0, "episode_return": -2.0, "eval_success": 0.2,
+             "eval_energy_j": 3.0},
+            {"chunk": 1, "seed": 1, "env_steps": 200, "wall_clock_s": 9.0, "episode_return": -1.5}]  # no evaluation
+    a.metrics.write_text("".join(json.dumps(row) + "\n" for row in rows))
+    b = run_with_summary(tmp_path / "b", 311.0, 614_400, init_from=a.root)
+    stages = b.lineage_training()["stages"]
+    assert stages[0]["evaluations"] == [{"env_steps": 100, "wall_clock_s": 5.0, "success": 0.2, "energy_j": 3.0}]
+    assert "evaluations" not in stages[1]  # b logged none
 
 
 def test_a_moved_curriculum_finds_its_source_beside_it(tmp_path):
