@@ -1,11 +1,11 @@
 """Learning curves of a scored curriculum, both stages end to end, against the paper's bounds.
 
-A results JSON written by ``experiments/harvest_soft_curriculum.sh`` (with ``SCORE=FILE``)
-and completed with each stage's in-training evaluations (``training.ROW.stages[i]
-.evaluations``: ``env_steps``, ``success``, ``collision``, ``energy_j`` of 256 episodes)
-holds every stage of every curriculum. This script joins each curriculum's stages into one
+A results JSON that ``mjx-harvest eval`` wrote for warm-started runs (e.g.
+``experiments/harvest_soft_curriculum.sh`` with ``SCORE=FILE``) holds every stage of every
+curriculum with its in-training evaluations (``training.ROW.stages[i].evaluations``, from
+``RunDir.lineage_training``: ``env_steps``, ``success``, ``collision``, ``energy_j``). This script joins each curriculum's stages into one
 curve (env steps counted from stage A's start), one line per curriculum, one panel per
-measure, with the target as a dashed line (``TARGETS``: the paper's OSC + RL row, with
+measure, with the target as a dashed line (``MEASURES``: the paper's OSC + RL row, with
 collisions at most 1%, the bounds the project trains for) and the 1000-layout scores of
 the curriculum's rows (the policy alone and, where scored, ``NAME_nudged``) as marks at its
 last env step. Writes a PNG.
@@ -16,6 +16,7 @@ last env step. Writes a PNG.
 
 import json
 from pathlib import Path
+from typing import NamedTuple
 
 import matplotlib
 
@@ -24,9 +25,18 @@ import matplotlib.pyplot as plt  # noqa: E402
 import tyro  # noqa: E402
 from matplotlib.ticker import PercentFormatter  # noqa: E402
 
-MEASURES = {"success": "success_rate", "collision": "collision_rate", "energy_j": "energy_j"}
-TARGETS = {"success": (0.98, "at least"), "collision": (0.01, "at most"), "energy_j": (31.5, "at most")}
-TITLES = {"success": "success", "collision": "collisions", "energy_j": "energy [J]"}
+class Measure(NamedTuple):
+    """A panel: the evaluations' key, the results row's key, its title and its target."""
+    evaluation: str
+    row: str
+    title: str
+    target: float
+    side: str  # "at least" or "at most"
+
+
+MEASURES = (Measure("success", "success_rate", "success", 0.98, "at least"),
+            Measure("collision", "collision_rate", "collisions", 0.01, "at most"),
+            Measure("energy_j", "energy_j", "energy [J]", 31.5, "at most"))
 NUDGED = "_nudged"
 
 
@@ -51,25 +61,24 @@ def curriculum_names(table: dict) -> list[str]:
     return names
 
 
-def curves_figure(table: dict, title: str) -> plt.Figure:
+def curriculum_figure(table: dict, title: str) -> plt.Figure:
     """One panel per measure of ``MEASURES``; see the module's docstring."""
     fig, axes = plt.subplots(1, len(MEASURES), figsize=(4.2 * len(MEASURES), 3.2), layout="constrained")
     for name in curriculum_names(table):
         curve = curriculum_curve(table["training"][name]["stages"])
         end = curve[-1]["env_steps"]
-        for ax, (measure, row_key) in zip(axes, MEASURES.items()):
-            line, = ax.plot([e["env_steps"] for e in curve], [e[measure] for e in curve], marker="o",
-                            markersize=3, label=f"{name} (256 episodes)")
+        for ax, measure in zip(axes, MEASURES):
+            line, = ax.plot([e["env_steps"] for e in curve], [e[measure.evaluation] for e in curve], marker="o",
+                            markersize=3, label=f"{name} (in-training evaluations)")
             for suffix, marker in (("", "s"), (NUDGED, "*")):
                 row = table["rows"].get(name + suffix)
                 if row is not None:
-                    ax.plot(end, row[row_key], marker=marker, markersize=9, color=line.get_color(),
-                            linestyle="none", label=f"{name + suffix} (1000 layouts)")
+                    ax.plot(end, row[measure.row], marker=marker, markersize=9, color=line.get_color(),
+                            linestyle="none", label=f"{name + suffix} ({row.get('episodes', '?')} layouts)")
     for ax, measure in zip(axes, MEASURES):
-        bound, side = TARGETS[measure]
-        ax.axhline(bound, color="black", linestyle="--", linewidth=1, label="target")
-        ax.set_title(f"{TITLES[measure]}, target {side} {bound:g}", fontsize=10)
-        if measure != "energy_j":
+        ax.axhline(measure.target, color="black", linestyle="--", linewidth=1, label="target")
+        ax.set_title(f"{measure.title}, target {measure.side} {measure.target:g}", fontsize=10)
+        if measure.row.endswith("_rate"):
             ax.yaxis.set_major_formatter(PercentFormatter(1.0))
         ax.set_xlabel("env steps from stage A's start")
         ax.grid(alpha=0.3)
@@ -82,7 +91,7 @@ def main(results: tyro.conf.Positional[Path], out: Path, title: str = "") -> Non
     """Writes the curves of the curricula in ``results`` (a results JSON) to the PNG ``out``."""
     if not results.is_file():
         raise SystemExit(f"no results file {results}: pass a JSON of benchmarks/results/")
-    fig = curves_figure(json.loads(results.read_text()), title or results.name)
+    fig = curriculum_figure(json.loads(results.read_text()), title or results.name)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=110)
     plt.close(fig)

@@ -48,7 +48,7 @@ def test_a_file_without_stage_evaluations_is_named():
 def test_the_figure_draws_each_curve_its_scores_and_the_target(tmp_path):
     results = tmp_path / "results.json"
     results.write_text(json.dumps(results_table()))
-    fig = curriculum_curves.curves_figure(json.loads(results.read_text()), "t")
+    fig = curriculum_curves.curriculum_figure(json.loads(results.read_text()), "t")
     success = fig.axes[0]
     curves = [line for line in success.lines if len(line.get_xdata()) > 1]
     assert [list(line.get_xdata()) for line in curves] == [[30, 40, 50], [50, 60, 70], [0, 1]]  # last: the target
