@@ -166,8 +166,8 @@ def _say_reward_weights(chosen: list[EvalPolicy], config) -> None:
 
 
 def _training_row(summary: dict) -> dict:
-    return {k: summary[k] for k in ("algo", "wall_clock_s", "env_steps", "seeds", "finished", "stages")
-            if k in summary}
+    return {k: summary[k] for k in ("algo", "wall_clock_s", "env_steps", "seeds", "finished", "device", "commit",
+                                    "command", "stages") if k in summary}
 
 
 def _run_policies(task: str, overrides: dict, chosen: list[EvalPolicy], episodes: int, seed: int,

@@ -10,7 +10,8 @@
     RUN_DIR/policy_best.*      the same for the best-evaluated chunk's best seed, written during
                                training (its .json also names the chunk, its evaluation, the
                                training so far)
-    RUN_DIR/summary.json       written when the run finishes: algo, seeds, wall clock, env steps
+    RUN_DIR/summary.json       written when the run finishes: algo, seeds, wall clock, env steps,
+                               the device, commit and command that trained it
 """
 
 import dataclasses
@@ -21,6 +22,13 @@ from typing import Any
 from mjx_harvest import registry
 from mjx_harvest.algorithms import get_algorithm
 from mjx_harvest.metrics_log import read_rows
+
+
+# What a stage of a curriculum lists of its run's training (``RunDir.lineage_training``), and
+# those of them that belong to one stage, not to the whole: its compilation, its device, its
+# code and the command that trained it (``trainer.finish`` writes them into the summary).
+STAGE_KEYS = ("wall_clock_s", "env_steps", "finished", "compile_s", "device", "commit", "command")
+OWN_STAGE_KEYS = ("compile_s", "device", "commit", "command")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -96,9 +104,10 @@ class RunDir:
     def lineage_training(self) -> dict | None:
         """``training()`` of the policy as a whole. For a run warm-started (``init_from``) from
         another, followed back to a run trained from fresh networks, ``stages`` lists each
-        run's ``{"run_dir", "wall_clock_s", "env_steps", "finished", "compile_s",
-        "evaluations"}`` (``evaluations()``, where it has any), the first trained first, and
-        ``wall_clock_s`` (s) and ``env_steps`` (per seed) are their sums.
+        run's ``{"run_dir", "wall_clock_s", "env_steps", "finished", "compile_s", "device",
+        "commit", "command", "evaluations"}`` (``STAGE_KEYS`` where its summary has them;
+        ``evaluations()``, where it has any), the first trained first, and ``wall_clock_s``
+        (s) and ``env_steps`` (per seed) are their sums.
         A source no longer on disk (looked for as given, then beside this run) heads the list
         as ``{"run_dir", "missing": True}``, nothing of it counted. None before any chunk of
         this run; ValueError for a chain of ``init_from`` that comes back to a run."""
@@ -122,7 +131,7 @@ class RunDir:
         if len(stages) == 1:
             return own
         counted = [s for s in stages if not s.get("missing")]
-        own = {k: v for k, v in own.items() if k != "compile_s"}  # a stage's, in its entry
+        own = {k: v for k, v in own.items() if k not in OWN_STAGE_KEYS}  # a stage's, in its entry
         return {**own, "wall_clock_s": sum(s["wall_clock_s"] for s in counted),
                 "env_steps": sum(s["env_steps"] for s in counted), "stages": stages}
 
@@ -153,8 +162,8 @@ class RunDir:
 
 
 def _stage(run: RunDir, training: dict) -> dict:
-    """One entry of ``RunDir.lineage_training``'s ``stages`` (``compile_s`` where the summary
-    has it, ``evaluations`` where the run logged any)."""
+    """One entry of ``RunDir.lineage_training``'s ``stages``: ``STAGE_KEYS`` where the
+    summary has them, ``evaluations`` where the run logged any."""
     evaluations = run.evaluations()
-    return {"run_dir": str(run.root), **{k: training[k] for k in ("wall_clock_s", "env_steps", "finished", "compile_s")
-                                         if k in training}, **({"evaluations": evaluations} if evaluations else {})}
+    return {"run_dir": str(run.root), **{k: training[k] for k in STAGE_KEYS if k in training},
+            **({"evaluations": evaluations} if evaluations else {})}

@@ -32,6 +32,7 @@ from mjx_harvest.algorithms import get_algorithm
 from mjx_harvest.env import Env
 from mjx_harvest.export import export_policy, policy_info
 from mjx_harvest.metrics_log import MetricsLog
+from mjx_harvest.provenance import command_line, device_name, git_commit
 from mjx_harvest.run_dir import RunDir, RunSpec
 
 # Metrics that are NaN by design when nothing happened (no episode ended in the chunk).
@@ -299,7 +300,9 @@ def finish(run_dir: RunDir, spec: RunSpec, compiled: Compiled, state: Any, wall_
     """Exports the best seed's policy by ``final_eval`` (the final state's ``evaluate_seeds``,
     computed if not given), plots, writes ``summary.json`` (``finished``: False for a run
     the time limit stopped; ``compile_s``: this command's seconds from its start to its
-    programs compiled, part of ``wall_clock_s``)."""
+    programs compiled, part of ``wall_clock_s``; ``device``, ``commit`` and ``command``: the
+    card or CPU, the code and the command line that trained it, a resumed run's the
+    resume's)."""
     returns = (final_eval or evaluate_seeds(spec, compiled, state))["eval_score"]
     best = int(np.nanargmax(returns)) if not np.all(np.isnan(returns)) else 0
     export_seed(run_dir, spec, compiled.env, jax.tree.map(lambda x: x[best], state), best)
@@ -307,7 +310,8 @@ def finish(run_dir: RunDir, spec: RunSpec, compiled: Compiled, state: Any, wall_
     summary = {"task": spec.task, "algo": spec.algo, "seeds": spec.seeds,
                "eval_return": [None if math.isnan(r) else float(r) for r in returns], "best_seed": best,
                "wall_clock_s": wall_clock_s, "env_steps": int(np.asarray(state.env_steps)[best]),
-               "finished": finished, "compile_s": compile_s}
+               "finished": finished, "compile_s": compile_s, "device": device_name(), "commit": git_commit(),
+               "command": command_line()}
     run_dir.summary.write_text(json.dumps(summary, indent=2) + "\n")
     return summary
 

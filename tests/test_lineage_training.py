@@ -55,6 +55,23 @@ def test_each_stage_lists_the_exported_seeds_evaluations(tmp_path):
     assert "evaluations" not in stages[1]  # b logged none
 
 
+def test_each_stage_names_its_device_commit_and_command_and_the_whole_none(tmp_path):
+    """Each stage was trained by its own command, perhaps on another card: the stage says
+    which, and the whole does not pass off its last stage's as its own."""
+    a = run_with_summary(tmp_path / "a", 231.0, 307_200)
+    b = run_with_summary(tmp_path / "b", 311.0, 614_400, init_from=a.root)
+    for run, device, command in ((a, "NVIDIA H100 80GB HBM3", "python -m mjx_harvest train point_reach --out a"),
+                                 (b, "NVIDIA H200", "python -m mjx_harvest train point_reach --init-from a --out b")):
+        summary = json.loads(run.summary.read_text())
+        run.summary.write_text(json.dumps({**summary, "device": device, "commit": "abc", "command": command}))
+    whole = b.lineage_training()
+    assert [(s["device"], s["command"]) for s in whole["stages"]] == [
+        ("NVIDIA H100 80GB HBM3", "python -m mjx_harvest train point_reach --out a"),
+        ("NVIDIA H200", "python -m mjx_harvest train point_reach --init-from a --out b")]
+    assert not {"device", "commit", "command", "compile_s"} & set(whole)
+    assert a.lineage_training()["device"] == "NVIDIA H100 80GB HBM3"  # a fresh run: its own
+
+
 def test_a_moved_curriculum_finds_its_source_beside_it(tmp_path):
     """The source named as given is gone, but a run of its name lies beside this one."""
     run_with_summary(tmp_path / "moved" / "a", 231.0, 307_200)

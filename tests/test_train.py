@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import mjx_harvest
-from mjx_harvest import checkpoints, cli, policies, trainer
+from mjx_harvest import checkpoints, cli, policies, provenance, trainer
 from mjx_harvest.algorithms import get_algorithm
 from mjx_harvest.checkpoints import CheckpointError
 from mjx_harvest.run_dir import RunDir, RunSpec
@@ -411,7 +411,8 @@ def test_cli_trains_exports_and_evaluates_on_harvest(tmp_path, capsys):
     assert set(result["rows"]) == {"osc_rl"} and result["rows"]["osc_rl"]["episodes"] == 4
     assert result["training"]["osc_rl"] == {"algo": "sac", "wall_clock_s": pytest.approx(
         json.loads((out / "summary.json").read_text())["wall_clock_s"]), "env_steps": 16, "seeds": 1,
-        "finished": True}
+        "finished": True, "device": provenance.device_name(), "commit": provenance.git_commit(),
+        "command": provenance.command_line()}  # this process trained it
     with pytest.raises(FileExistsError, match="--resume"):
         cli.train("harvest", algo="sac", total_env_steps=16, config=config, override=fast, out=out)
 
