@@ -25,6 +25,15 @@ def manager(directory: Path, keep: int = 2) -> ocp.CheckpointManager:
     return ocp.CheckpointManager(directory, options=options, item_names=("state", "progress"))
 
 
+def has_checkpoint(directory: Path) -> bool:
+    """Whether ``directory`` (absolute) holds a saved checkpoint."""
+    mgr = manager(directory)
+    try:
+        return mgr.latest_step() is not None
+    finally:
+        mgr.close()
+
+
 def _stored_leaves(state: Any) -> dict[str, Any]:
     """The leaves of ``state`` that have elements, keyed by their position."""
     return {str(i): leaf for i, leaf in enumerate(jax.tree.leaves(state)) if leaf.size}

@@ -336,7 +336,9 @@ def _train_with_progress(run_dir: RunDir, spec: RunSpec, resume: bool, checkpoin
 
 def export(run_dir: Annotated[Path, tyro.conf.Positional], seed: int | None = None) -> None:
     """Exports a run's deterministic policy (observation normalisation folded in) as a
-    jax.export artifact, RUN_DIR/policy.jaxexport, from its latest checkpoint.
+    jax.export artifact, RUN_DIR/policy.jaxexport, with its weights beside it
+    (policy.weights.msgpack), from its latest checkpoint; for a run copied without its
+    checkpoints, from those weights (e.g. again under an older jax than the one that wrote it).
 
     Args:
       run_dir: the run directory.

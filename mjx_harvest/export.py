@@ -19,6 +19,10 @@ from jax import export
 PLATFORMS = ("cpu", "cuda")
 
 
+class ArtifactTooNew(ValueError):
+    """The artifact's program was written by a jax newer than this one can read."""
+
+
 def export_policy(act: Callable[[jax.Array], jax.Array], obs_size: int, path: Path, info: dict) -> None:
     """Writes ``act`` (obs [b, obs_size] -> actions [b, act]) to ``path`` and ``info`` (what
     the policy is for: task, config, sizes) beside it as ``path`` with suffix ``.json``."""
@@ -41,8 +45,8 @@ def load_policy(path: str | Path) -> Callable[[jax.Array], jax.Array]:
     """The policy exported at ``path`` as a function obs [b, obs] -> actions [b, act].
 
     Raises FileNotFoundError naming the path, or ValueError if the file is not an artifact
-    or was written by a jax too new for this one to read (its StableHLO is parsed here, not
-    at the first call).
+    or (ArtifactTooNew) was written by a jax too new for this one to read (its StableHLO is
+    parsed here, not at the first call).
     """
     path = Path(path)
     if not path.is_file():
@@ -54,7 +58,7 @@ def load_policy(path: str | Path) -> Callable[[jax.Array], jax.Array]:
     try:
         exported.mlir_module()
     except jax.errors.JaxRuntimeError as error:
-        raise ValueError(_unreadable(path, error)) from error
+        raise ArtifactTooNew(_unreadable(path, error)) from error
     return exported.call
 
 
@@ -65,5 +69,5 @@ def _unreadable(path: Path, error: Exception) -> str:
     return (f"this jax ({jax.__version__}) cannot read the program in {path}, written by jax "
             f"{written or '(version not recorded)'}: a jax.export artifact loads in the jax that wrote it "
             "or a newer one (StableHLO promises older readers only a few weeks). Re-export it with "
-            "this jax from its run's checkpoint (`mjx-harvest export RUN_DIR`) or run it under a jax "
-            f"at least as new as the writer's. ({error})")
+            "this jax from its run's checkpoint or the weights beside it (`mjx-harvest export RUN_DIR`), "
+            f"or run it under a jax at least as new as the writer's. ({error})")

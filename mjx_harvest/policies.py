@@ -5,17 +5,22 @@ exported policy files, each optionally named for the results table as ``NAME=WHA
     --policy osc_rl=runs/harvest_sac        a run directory (its policy.jaxexport)
     --policy runs/harvest_sac/policy.jaxexport
     --policy best=runs/harvest_sac/policy_best.jaxexport   the run's best-evaluated chunk
+
+An artifact of a run directory that a newer jax wrote is played rebuilt from the weights
+beside it (``policy_weights``), with a warning.
 """
 
+import warnings
 from pathlib import Path
 from typing import Callable, NamedTuple
 
 import jax
 
-from mjx_harvest import registry
+from mjx_harvest import registry, trainer
 from mjx_harvest.env import State
 from mjx_harvest.envs import ball_balance_baselines, harvest_baselines
-from mjx_harvest.export import load_policy, policy_info
+from mjx_harvest.export import ArtifactTooNew, load_policy, policy_info
+from mjx_harvest.policy_weights import weights_path
 from mjx_harvest.run_dir import RunDir
 
 # Per task: its baseline policies by name, from the env they run in.
@@ -61,11 +66,24 @@ def _artifact(task: str, name: str, path: Path) -> EvalPolicy:
     info = policy_info(artifact)
     if info["task"] != task:
         raise ValueError(f"the policy at {path} was trained on {info['task']!r}, not {task!r}")
-    act = load_policy(artifact)
+    act = _loaded(artifact)
     training = run.lineage_training() if run else info.get("training")  # a best-evaluated policy's own
     plays, trained_reward = split_reward(task, info["task_config"])
     return EvalPolicy(name or info.get("run_dir", artifact.stem), lambda state: act(state.obs), {},
                       plays, training, trained_reward)
+
+
+def _loaded(artifact: Path) -> Callable[[jax.Array], jax.Array]:
+    """``load_policy(artifact)``, or where this jax cannot read it and it lies in a run
+    directory with its weights, the policy rebuilt from them (``trainer.rebuilt_policy``)."""
+    try:
+        return load_policy(artifact)
+    except ArtifactTooNew:
+        if not (weights_path(artifact).is_file() and (artifact.parent / "config.json").is_file()):
+            raise
+    warnings.warn(f"this jax ({jax.__version__}) cannot read {artifact}, written by a newer one: playing the "
+                  f"policy rebuilt from {weights_path(artifact).name} and the run's config.json", stacklevel=2)
+    return jax.jit(trainer.rebuilt_policy(artifact))
 
 
 def resolve(task: str, text: str, env) -> EvalPolicy:

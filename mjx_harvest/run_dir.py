@@ -7,6 +7,7 @@
     RUN_DIR/curves.png         learning curves
     RUN_DIR/policy.jaxexport   the exported deterministic policy (``export``)
     RUN_DIR/policy.json        what the exported policy is for (task, config, sizes)
+    RUN_DIR/policy.weights.msgpack  its learned weights, for any jax (``policy_weights``)
     RUN_DIR/policy_best.*      the same for the best-evaluated chunk's best seed, written during
                                training (its .json also names the chunk, its evaluation, the
                                training so far)

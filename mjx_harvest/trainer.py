@@ -7,6 +7,8 @@ and ends with exactly the state an uninterrupted run reaches. At the end it eval
 seed, exports the best seed's deterministic policy and plots the learning curves. Whenever
 an evaluation beats every earlier one of the run, that chunk's best seed is exported as
 well (``policy_best.jaxexport``), so a run cut short or past its peak keeps its best policy.
+Each export writes the seed's learned weights beside its artifact (``policy_weights``), from
+which ``exported_seed`` rebuilds the policy under any jax where the checkpoints are gone.
 
 NaN policy: a non-finite loss or metric (from the learner or from the physics feeding it)
 stops the run with ``TrainingDiverged``, naming the chunk, the env step and the last good
@@ -32,6 +34,7 @@ from mjx_harvest.algorithms import get_algorithm
 from mjx_harvest.env import Env
 from mjx_harvest.export import export_policy, policy_info
 from mjx_harvest.metrics_log import MetricsLog
+from mjx_harvest.policy_weights import load_weights, save_weights, weights_path
 from mjx_harvest.provenance import command_line, device_name, git_commit
 from mjx_harvest.run_dir import RunDir, RunSpec
 
@@ -175,12 +178,54 @@ def _start(run_dir: RunDir, spec: RunSpec, compiled: Compiled, mgr, resume: bool
 
 def warm_started(spec: RunSpec, state: Any) -> Any:
     """The fresh ``state`` [seeds, ...] with the learned fields of ``spec.init_from``'s best seed
-    (``warm_start``)."""
+    (``warm_start``; ``exported_seed``: its latest checkpoint, else its exported weights)."""
     source, source_spec = warm_start.source_of(spec)
-    _, chunked = build_run(source_spec)
-    learned = warm_start.seed_fields(latest_state(source, source_spec, chunked), source.best_seed(),
-                                     get_algorithm(spec.algo).learned_fields)
-    return warm_start.apply(state, learned)
+    _, seed_state = exported_seed(source, source_spec, build_run(source_spec)[1])
+    return warm_start.apply(state, learned_fields(spec.algo, seed_state))
+
+
+def learned_fields(algo: str, seed_state: Any) -> dict[str, Any]:
+    """{field: pytree} of one seed's train state that ``algo`` learns (``learned_fields``)."""
+    return {name: getattr(seed_state, name) for name in get_algorithm(algo).learned_fields}
+
+
+def exported_seed(run_dir: RunDir, spec: RunSpec, chunked: chunks.Chunked, seed: int | None = None
+                  ) -> tuple[int, Any]:
+    """``(seed, its train state)``: seed ``seed`` (default: the run's best seed) of the latest
+    checkpoint; for a run without checkpoints (copied without them), the seed its
+    ``policy.jaxexport`` holds, rebuilt from the weights beside it, with only the learned
+    fields filled in (the rest ``jax.ShapeDtypeStruct``s). Raises CheckpointError where the
+    run has neither, ValueError where ``seed`` is another than the weights' (``chunked``:
+    ``build_run(spec)``'s)."""
+    if checkpoints.has_checkpoint(run_dir.checkpoints):
+        seed = run_dir.best_seed() if seed is None else seed
+        return seed, jax.tree.map(lambda x: x[seed], latest_state(run_dir, spec, chunked))
+    weights = weights_path(run_dir.policy)
+    if not weights.is_file():
+        raise checkpoints.CheckpointError(f"{run_dir.root} has neither a checkpoint nor exported weights "
+                                          f"({weights.name}): train it first, or copy it with its checkpoints")
+    saved = policy_info(run_dir.policy)["seed"]
+    if seed is not None and seed != saved:
+        raise ValueError(f"{run_dir.root} has no checkpoint, and its exported weights are seed {saved}'s, "
+                         f"not seed {seed}'s: export seed {saved}, or copy the run with its checkpoints")
+    return saved, weights_state(spec, chunked, weights)
+
+
+def weights_state(spec: RunSpec, chunked: chunks.Chunked, weights: Path) -> Any:
+    """One seed's train state with the learned fields saved at ``weights``
+    (``policy_weights``), the rest ``jax.ShapeDtypeStruct``s (``chunked``: ``build_run(spec)``'s)."""
+    like = jax.eval_shape(chunked.init, seed_keys(spec)[0])
+    return like.replace(**load_weights(weights, learned_fields(spec.algo, like)))
+
+
+def rebuilt_policy(artifact: Path) -> Callable[[jax.Array], jax.Array]:
+    """The deterministic policy exported at ``artifact`` in a run directory (obs [..., obs] ->
+    action [..., act]), rebuilt under this jax from the weights beside it and the run's
+    config.json, for an artifact a newer jax wrote."""
+    spec = RunDir(artifact.parent).read_spec()
+    env, chunked = build_run(spec)
+    seed_state = weights_state(spec, chunked, weights_path(artifact))
+    return get_algorithm(spec.algo).deterministic_policy(spec.algo_config, env, seed_state)
 
 
 def latest_state(run_dir: RunDir, spec: RunSpec, chunked: chunks.Chunked) -> Any:
@@ -196,13 +241,9 @@ def latest_state(run_dir: RunDir, spec: RunSpec, chunked: chunks.Chunked) -> Any
 def refuse_existing_run(run_dir: RunDir) -> None:
     """Raises FileExistsError where ``run_dir`` already holds a run with checkpoints, before
     a new run would overwrite its config or spend minutes compiling."""
-    mgr = checkpoints.manager(run_dir.checkpoints)
-    try:
-        if mgr.latest_step() is not None:
-            raise FileExistsError(f"{run_dir.root} already holds a run with checkpoints: continue it with "
-                                  f"--resume {run_dir.root}, or choose another --out")
-    finally:
-        mgr.close()
+    if checkpoints.has_checkpoint(run_dir.checkpoints):
+        raise FileExistsError(f"{run_dir.root} already holds a run with checkpoints: continue it with "
+                              f"--resume {run_dir.root}, or choose another --out")
 
 
 def train_run(run_dir: RunDir, spec: RunSpec | None = None, resume: bool = False, checkpoint_every: int = 1,
@@ -336,7 +377,9 @@ def export_seed(run_dir: RunDir, spec: RunSpec, env: Env, seed_state: Any, seed:
     act = get_algorithm(spec.algo).deterministic_policy(spec.algo_config, env, seed_state)
     info = {"task": spec.task, "task_config": dataclasses.asdict(spec.task_config), "algo": spec.algo,
             "seed": seed, "run_dir": run_dir.root.name, **(extra_info or {})}
-    export_policy(act, env.observation_size, path or run_dir.policy, info)
+    path = path or run_dir.policy
+    export_policy(act, env.observation_size, path, info)
+    save_weights(weights_path(path), learned_fields(spec.algo, seed_state))
 
 
 def best_eval_score(run_dir: RunDir) -> float:
@@ -366,13 +409,12 @@ def export_if_best(run_dir: RunDir, spec: RunSpec, env: Env, state: Any, row: di
 
 def export_run(run_dir: RunDir, seed: int | None = None) -> int:
     """Exports seed ``seed`` (default: the summary's best seed, else 0) of the run's latest
-    checkpoint; returns the seed. Raises CheckpointError if the run has no checkpoint."""
+    checkpoint, or where it has none, again from its exported weights (``exported_seed``);
+    returns the seed. Raises CheckpointError if the run has neither."""
     spec = run_dir.read_spec()
-    if seed is None:
-        seed = run_dir.best_seed()
-    if not 0 <= seed < spec.seeds:
+    if seed is not None and not 0 <= seed < spec.seeds:
         raise ValueError(f"--seed must be in [0, {spec.seeds - 1}] for this {spec.seeds}-seed run, got {seed}")
     env, chunked = build_run(spec)
-    state = latest_state(run_dir, spec, chunked)
-    export_seed(run_dir, spec, env, jax.tree.map(lambda x: x[seed], state), seed)
+    seed, seed_state = exported_seed(run_dir, spec, chunked, seed)
+    export_seed(run_dir, spec, env, seed_state, seed)
     return seed

@@ -1,4 +1,5 @@
-"""Warm starts: a new run whose learned networks come from another run's latest checkpoint.
+"""Warm starts: a new run whose learned networks come from another run's latest checkpoint
+(or, for a run copied without its checkpoints, from its exported weights: ``policy_weights``).
 
 ``mjx-harvest train TASK --init-from RUN_DIR`` fine-tunes a trained policy, on the same task
 config or a changed one: a curriculum, e.g. a ball_balance policy trained with the brick out
@@ -20,32 +21,25 @@ import jax
 import jax.numpy as jnp
 
 from mjx_harvest import checkpoints
+from mjx_harvest.policy_weights import weights_path
 from mjx_harvest.run_dir import RunDir, RunSpec
 
 
 def source_of(spec: RunSpec) -> tuple[RunDir, RunSpec]:
     """The run ``spec.init_from`` and its spec, checked before anything compiles: raises
     FileNotFoundError where it is no run directory, ValueError where it trains another
-    learner or task, CheckpointError where it has no checkpoint."""
+    learner or task, CheckpointError where it has neither a checkpoint nor exported weights
+    (``policy_weights``)."""
     source = RunDir(spec.init_from)
     source_spec = source.read_spec()
     for what, ours, theirs in (("algorithm", spec.algo, source_spec.algo), ("task", spec.task, source_spec.task)):
         if ours != theirs:
             raise ValueError(f"--init-from {source.root} is a run of {what} {theirs!r}; this run's {what} is "
                              f"{ours!r}: warm-start from a run of the same {what}")
-    mgr = checkpoints.manager(source.checkpoints)
-    try:
-        if mgr.latest_step() is None:
-            raise checkpoints.CheckpointError(f"--init-from {source.root} has no checkpoint to start from: "
-                                              "train that run first (or name another run directory)")
-    finally:
-        mgr.close()
+    if not (checkpoints.has_checkpoint(source.checkpoints) or weights_path(source.policy).is_file()):
+        raise checkpoints.CheckpointError(f"--init-from {source.root} has no checkpoint and no exported weights "
+                                          "to start from: train that run first (or name another run directory)")
     return source, source_spec
-
-
-def seed_fields(state: Any, seed: int, fields: tuple[str, ...]) -> dict[str, Any]:
-    """{field: pytree} of seed ``seed``'s ``fields`` in the train state [seeds, ...]."""
-    return {name: jax.tree.map(lambda x: x[seed], getattr(state, name)) for name in fields}
 
 
 def widen_inputs(learned: dict[str, Any], state: Any) -> dict[str, Any]:
