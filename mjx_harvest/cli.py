@@ -231,8 +231,9 @@ def train(
       out: the run directory (default runs/TASK_ALGO).
       resume: continue the run in this directory from its last checkpoint.
       init_from: start a new run from this run's learned networks, temperature and
-        observation statistics (its latest checkpoint, best seed), e.g. for a curriculum
-        with other --override values; optimisers, buffer and env steps start fresh.
+        observation statistics (its latest checkpoint, best seed; without checkpoints, its
+        exported weights), e.g. for a curriculum with other --override values; optimisers,
+        buffer and env steps start fresh.
       checkpoint_every: save a checkpoint every this many chunks (and after the last).
       eval_every: evaluate the deterministic policy every this many chunks (and after the
         last; 0: only at the end); logged as eval_<metric> (e.g. eval_success).
