@@ -79,7 +79,7 @@ def _loaded(artifact: Path) -> Callable[[jax.Array], jax.Array]:
     try:
         return load_policy(artifact)
     except ArtifactTooNew:
-        if not (weights_path(artifact).is_file() and (artifact.parent / "config.json").is_file()):
+        if not (weights_path(artifact).is_file() and RunDir(artifact.parent).config.is_file()):
             raise
     warnings.warn(f"this jax ({jax.__version__}) cannot read {artifact}, written by a newer one: playing the "
                   f"policy rebuilt from {weights_path(artifact).name} and the run's config.json", stacklevel=2)
