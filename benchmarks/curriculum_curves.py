@@ -6,9 +6,9 @@ curriculum with its in-training evaluations (``training.ROW.stages[i].evaluation
 ``RunDir.lineage_training``: ``env_steps``, ``success``, ``collision``, ``energy_j``). This script joins each curriculum's stages into one
 curve (env steps counted from stage A's start), one line per curriculum, one panel per
 measure, with the target as a dashed line (``MEASURES``: the paper's OSC + RL row, with
-collisions at most 1%, the bounds the project trains for) and the 1000-layout scores of
-the curriculum's rows (the policy alone and, where scored, ``NAME_nudged``) as marks at its
-last env step. Writes a PNG.
+collisions at most 1%, the bounds the project trains for) and the scores of the
+curriculum's rows over their ``episodes`` layouts (the policy alone and, where scored,
+``NAME_nudged``) as marks at its last env step. Writes a PNG.
 
     python benchmarks/curriculum_curves.py benchmarks/results/harvest_soft_rc20_ke095_10min_gpu.json \\
       --out docs/harvest_soft_rc20_ke095_curves.png
@@ -24,6 +24,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import tyro  # noqa: E402
 from matplotlib.ticker import PercentFormatter  # noqa: E402
+
 
 class Measure(NamedTuple):
     """A panel: the evaluations' key, the results row's key, its title and its target."""
