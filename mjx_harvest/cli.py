@@ -183,18 +183,30 @@ def _run_policies(task: str, overrides: dict, chosen: list[EvalPolicy], episodes
             segments = make_segments(env, choice.policy, episodes)
             start = starts.setdefault(config_key, jax.jit(segments.start))
             advance = advances.setdefault((id(choice.policy), config_key), jax.jit(segments.advance))
-            bar = progress.add_task(f"{choice.name}: {episodes} episodes", total=env.episode_length)
             params = env.default_params().replace(**choice.param_overrides)
             began = time.perf_counter()
             played = start(jax.random.PRNGKey(seed), params)
-            for done in range(1, segments.count + 1):
-                played = jax.block_until_ready(advance(played))
-                progress.update(bar, completed=done * segments.steps_per_segment)
+            played = _play_segments(f"{choice.name}: {episodes} episodes", segments, advance, played, progress,
+                                    env.episode_length)
             rows[choice.name] = {**summarise(played.totals), "wall_clock_s": time.perf_counter() - began}
             if rows[choice.name]["nan_action_episodes"]:
                 console.print(f"[red]{choice.name}: {rows[choice.name]['nan_action_episodes']} episodes had NaN "
                               "actions (replaced by 0)")
     return rows
+
+
+def _play_segments(label: str, segments, advance, played, progress: Progress, steps: int):
+    """``played`` advanced through all of ``segments``, on a bar of ``steps`` env steps named
+    ``label``; a log file, which gets no live bar, gets a line every tenth of the way."""
+    bar = progress.add_task(label, total=steps)
+    began = time.perf_counter()
+    for done in range(1, segments.count + 1):
+        played = jax.block_until_ready(advance(played))
+        progress.update(bar, completed=done * segments.steps_per_segment)
+        if not console.is_terminal and done % max(1, segments.count // 10) == 0:
+            console.print(f"{label}: {done * segments.steps_per_segment}/{steps} steps at "
+                          f"{time.perf_counter() - began:.0f} s")
+    return played
 
 
 def train(

@@ -1,7 +1,10 @@
 """The command line: the results JSON it writes and its errors for bad input."""
 
+import contextlib
 import dataclasses
+import io
 import json
+import re
 import subprocess
 import sys
 
@@ -21,7 +24,8 @@ def eval_run(tmp_path_factory):
     """One ``eval harvest`` without --out, from a fresh folder holding a table with a row of
     another method, of the baselines, an exported zero policy (x_desired = the fruit,
     tau_null = 0) and the same exported as if trained with other reward weights (twice k_t,
-    r_c 10): ``(folder, the table it wrote)``. The tests below share its compilations."""
+    r_c 10): ``(folder, the table it wrote)``, what it printed in ``folder/eval.log``. The
+    tests below share its compilations."""
     root = tmp_path_factory.mktemp("eval")
     fast = parse_overrides(FAST)
     env = mjx_harvest.make("harvest", **fast)
@@ -37,10 +41,12 @@ def eval_run(tmp_path_factory):
     out = root / "runs" / "eval" / "harvest_table.json"
     out.parent.mkdir(parents=True)
     out.write_text(json.dumps({"rows": {"osc_rl": {"score": 1.0}}}))
-    with pytest.MonkeyPatch.context() as patch:
+    printed = io.StringIO()
+    with pytest.MonkeyPatch.context() as patch, contextlib.redirect_stdout(printed):
         patch.chdir(root)
         cli.evaluate("harvest", policy=("osc", "gravity", f"zero={zero}", f"reweighted={reweighted}"),
                      episodes=4, override=FAST)
+    (root / "eval.log").write_text(printed.getvalue())
     return root, json.loads(out.read_text())
 
 
@@ -58,6 +64,16 @@ def test_eval_writes_the_results_table(eval_run):
     assert gravity["score"] == pytest.approx(-0.3 * 0.2 - 0.034 * gravity["energy_j"], rel=1e-4)
     assert gravity["energy_j"] < 0.05
     assert result["rows"]["osc"]["energy_j"] > 10 * gravity["energy_j"]
+
+
+def test_eval_shows_its_progress_in_a_log_file(eval_run):
+    """A log file gets no live bar: each policy's episodes show a line a tenth of the way,
+    up to their whole length (0.2 s of 0.02 s steps)."""
+    root, _ = eval_run
+    printed = (root / "eval.log").read_text()
+    for name in ("osc", "gravity", "zero", "reweighted"):
+        lines = re.findall(rf"^{name}: 4 episodes: (\d+)/10 steps at \d+ s$", printed, re.MULTILINE)
+        assert [int(done) for done in lines] == list(range(1, 11))
 
 
 def test_an_exported_zero_policy_matches_the_osc_baseline(eval_run):
