@@ -67,10 +67,20 @@ def _artifact(task: str, name: str, path: Path) -> EvalPolicy:
     if info["task"] != task:
         raise ValueError(f"the policy at {path} was trained on {info['task']!r}, not {task!r}")
     act = _loaded(artifact)
-    training = run.lineage_training() if run else info.get("training")  # a best-evaluated policy's own
+    training = _training(run or RunDir(artifact.parent), artifact, info)
     plays, trained_reward = split_reward(task, info["task_config"])
     return EvalPolicy(name or info.get("run_dir", artifact.stem), lambda state: act(state.obs), {},
                       plays, training, trained_reward)
+
+
+def _training(home: RunDir, artifact: Path, info: dict) -> dict | None:
+    """How the policy at ``artifact`` was trained: where it lies in a run directory, the
+    run's ``lineage_training`` with its warm-start sources, a best-evaluated policy's up to
+    its own chunk; elsewhere what its info says."""
+    if not home.config.exists():
+        return info.get("training")
+    best = artifact.resolve() == home.best_policy.resolve()
+    return home.lineage_training(info.get("training") if best else None)
 
 
 def _loaded(artifact: Path) -> Callable[[jax.Array], jax.Array]:

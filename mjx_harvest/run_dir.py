@@ -102,8 +102,9 @@ class RunDir:
         return {"algo": spec.algo, "seeds": spec.seeds, "wall_clock_s": last["wall_clock_s"],
                 "env_steps": last["env_steps"], "finished": False}
 
-    def lineage_training(self) -> dict | None:
-        """``training()`` of the policy as a whole. For a run warm-started (``init_from``) from
+    def lineage_training(self, own: dict | None = None) -> dict | None:
+        """``training()`` of the policy as a whole, or with ``own`` (a best-evaluated policy's
+        training up to its chunk) in its place. For a run warm-started (``init_from``) from
         another, followed back to a run trained from fresh networks, ``stages`` lists each
         run's ``{"run_dir", "wall_clock_s", "env_steps", "finished", "compile_s", "device",
         "commit", "command", "evaluations"}`` (``STAGE_KEYS`` where its summary has them;
@@ -112,7 +113,7 @@ class RunDir:
         A source no longer on disk (looked for as given, then beside this run) heads the list
         as ``{"run_dir", "missing": True}``, nothing of it counted. None before any chunk of
         this run; ValueError for a chain of ``init_from`` that comes back to a run."""
-        own = self.training()
+        own = own or self.training()
         if own is None:
             return None
         stages = [_stage(self, own)]

@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from mjx_harvest import cli
+from mjx_harvest import cli, policies
 from mjx_harvest.results_table import training_cell
 from mjx_harvest.run_dir import RunDir, RunSpec
 
@@ -70,6 +70,20 @@ def test_each_stage_names_its_device_commit_and_command_and_the_whole_none(tmp_p
         ("NVIDIA H200", "python -m mjx_harvest train point_reach --init-from a --out b")]
     assert not {"device", "commit", "command", "compile_s"} & set(whole)
     assert a.lineage_training()["device"] == "NVIDIA H100 80GB HBM3"  # a fresh run: its own
+
+
+def test_a_best_evaluated_policy_counts_its_sources_and_its_chunk(tmp_path):
+    """A warm-started run's best chunk is scored with its sources' training and its own up
+    to that chunk (its info's), not the run's to the end nor that chunk's alone."""
+    a = run_with_summary(tmp_path / "a", 231.0, 307_200)
+    b = run_with_summary(tmp_path / "b", 311.0, 614_400, init_from=a.root)
+    upto = {"algo": "ppo", "seeds": 1, "wall_clock_s": 150.0, "env_steps": 409_600, "finished": False}
+    whole = policies._training(b, b.best_policy, {"training": upto})
+    assert whole["env_steps"] == 716_800 and whole["wall_clock_s"] == pytest.approx(381.0)
+    assert [s["env_steps"] for s in whole["stages"]] == [307_200, 409_600]
+    assert policies._training(b, b.policy, {"training": upto})["env_steps"] == 921_600
+    loose = tmp_path / "loose"  # an artifact outside any run directory: its info's
+    assert policies._training(RunDir(loose), loose / "policy_best.jaxexport", {"training": upto}) == upto
 
 
 def test_a_moved_curriculum_finds_its_source_beside_it(tmp_path):
