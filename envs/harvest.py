@@ -22,7 +22,10 @@ does not see. With ``observe_contact_torque=True`` (beyond the paper) 7 more: th
 torques [N m] that the contacts exerted in the last constraint solve (the contact rows of
 MuJoCo's ``qfrc_constraint``, without joint friction and limits), the external torques the
 FR3's joint torque sensors estimate, so that an agent pressed on a leaf it does not see
-feels it. With ``observe_obstacles=True`` (beyond the paper, whose agent does not see
+feels it. With ``observe_stem=True`` (beyond the paper) 3 more: the axis of the fruit's stem
+(branch 0's body z axis, world frame, pointing away from the fruit), the one obstacle every
+layout puts in the approach, tilted at random where a blind agent cannot see which way.
+With ``observe_obstacles=True`` (beyond the paper, whose agent does not see
 the canopy) 9 more per branch and leaf, in ``harvest_scene.mocap_names`` order: its centre
 relative to the fruit [m] and its body's x and z axes (a branch is a capsule along z, a leaf
 a box thinnest along z).
@@ -108,6 +111,8 @@ class HarvestConfig(TaskConfig):
     observe_time: bool = False
     # beyond the paper: the agent also feels the joint torques of the contacts holding it
     observe_contact_torque: bool = False
+    # beyond the paper: the agent also sees which way the fruit's stem leans (its axis)
+    observe_stem: bool = False
     # -1: a new canopy around each episode's fruit. >= 0 (beyond the paper): the canopy this
     # seed draws, the same around every fruit, so a blind agent can learn where it is.
     canopy_seed: int = -1
@@ -179,8 +184,9 @@ class HarvestEnv(MjxEnv):
         fruit = 3 if self.config.observe_fruit else 0
         clock = 1 if self.config.observe_time else 0
         felt = NUM_JOINTS if self.config.observe_contact_torque else 0
+        stem = 3 if self.config.observe_stem else 0
         seen = OBSTACLE_FEATURES * len(self.obstacle_bodies) if self.config.observe_obstacles else 0
-        return 3 * NUM_JOINTS + 2 + fruit + clock + felt + seen
+        return 3 * NUM_JOINTS + 2 + fruit + clock + felt + stem + seen
 
     @property
     def observation_sets(self) -> ObservationSets:
@@ -261,8 +267,9 @@ class HarvestEnv(MjxEnv):
         fruit = [to_fruit] if self.config.observe_fruit else []
         clock = [(steps / self._episode_steps)[None]] if self.config.observe_time else []
         felt = [self.contact_torque(data)] if self.config.observe_contact_torque else []
+        stem = [data.xmat[self.obstacle_bodies[0]].reshape(3, 3)[:, 2]] if self.config.observe_stem else []
         seen = [self._obstacles_seen(data, fruit_pos)] if self.config.observe_obstacles else []
-        return jnp.concatenate(paper + fruit + clock + felt + seen)
+        return jnp.concatenate(paper + fruit + clock + felt + stem + seen)
 
     @staticmethod
     def contact_torque(data: mjx.Data) -> jax.Array:

@@ -53,30 +53,40 @@ def test_the_guide_is_the_osc_baseline(harvest_env, harvest_fns):
     np.testing.assert_array_equal(harvest_env.guide_action(state), expected)
 
 
-def test_observed_fruit_and_obstacles_match_c_mujoco(harvest_env):
-    """With ``observe_fruit`` and ``observe_obstacles`` the observation goes on with the tool
-    point's vector to the fruit, then each branch's and leaf's centre relative to the fruit and
-    its x and z axes, as C MuJoCo's kinematics place them; ``observation_sets`` names them."""
+def test_observed_fruit_stem_and_obstacles_match_c_mujoco(harvest_env):
+    """With ``observe_fruit``, ``observe_stem`` and ``observe_obstacles`` the observation goes
+    on with the tool point's vector to the fruit, the stem's axis (away from the fruit, along
+    the line from the fruit's centre to the stem's), then each branch's and leaf's centre
+    relative to the fruit and its x and z axes, as C MuJoCo's kinematics place them;
+    ``observation_sets`` names the last."""
     c = harvest_env.config
-    env = mjx_harvest.make("harvest", observe_fruit=True, observe_obstacles=True, control_dt_s=c.control_dt_s,
-                           episode_s=c.episode_s)
-    state = jax.jit(env.reset)(jax.random.PRNGKey(2))
+    env = mjx_harvest.make("harvest", observe_fruit=True, observe_stem=True, observe_obstacles=True,
+                           control_dt_s=c.control_dt_s, episode_s=c.episode_s)
+    states = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(2), 2))
     n = len(harvest_scene.mocap_names(env.config.n_branches, env.config.n_leaves)) - 1
-    assert state.obs.shape == (env.observation_size,) == (23 + 3 + 9 * n,)
-    d = mujoco.MjData(env.mj_model)
-    d.qpos[:], d.mocap_pos[:], d.mocap_quat[:] = state.data.qpos, state.data.mocap_pos, state.data.mocap_quat
-    mujoco.mj_kinematics(env.mj_model, d)
-    fruit = np.asarray(state.info["fruit_pos"])
-    to_fruit = fruit - d.site_xpos[env.tcp_site]
-    assert np.linalg.norm(to_fruit) > 0.1
-    np.testing.assert_allclose(state.obs[23:26], to_fruit, atol=1e-5)
-    np.testing.assert_allclose(state.obs[21], np.linalg.norm(to_fruit), rtol=1e-5)
-    assert env.observation_sets == ((26, n, 9),)
+    assert states.obs.shape == (2, env.observation_size) == (2, 23 + 3 + 3 + 9 * n)
+    stems = []
+    for obs, qpos, mocap_pos, mocap_quat, fruit in zip(*map(np.asarray, (
+            states.obs, states.data.qpos, states.data.mocap_pos, states.data.mocap_quat, states.info["fruit_pos"]))):
+        d = mujoco.MjData(env.mj_model)
+        d.qpos[:], d.mocap_pos[:], d.mocap_quat[:] = qpos, mocap_pos, mocap_quat
+        mujoco.mj_kinematics(env.mj_model, d)
+        to_fruit = fruit - d.site_xpos[env.tcp_site]
+        assert np.linalg.norm(to_fruit) > 0.1
+        np.testing.assert_allclose(obs[23:26], to_fruit, atol=1e-5)
+        np.testing.assert_allclose(obs[21], np.linalg.norm(to_fruit), rtol=1e-5)
+        stem_body = env.obstacle_bodies[0]
+        np.testing.assert_allclose(obs[26:29], d.xmat[stem_body].reshape(3, 3)[:, 2], atol=1e-5)
+        rising = d.xpos[stem_body] - fruit
+        np.testing.assert_allclose(obs[26:29], rising / np.linalg.norm(rising), atol=1e-5)
+        stems.append(obs[26:29])
+        seen = obs[29:].reshape(n, 9)
+        for row, body in zip(seen, env.obstacle_bodies):
+            rot = d.xmat[body].reshape(3, 3)
+            np.testing.assert_allclose(row, np.concatenate([d.xpos[body] - fruit, rot[:, 0], rot[:, 2]]), atol=1e-5)
+    assert np.arccos(np.clip(stems[0] @ stems[1], -1, 1)) > 0.05  # each layout tilts its stem its own way
+    assert env.observation_sets == ((29, n, 9),)
     assert harvest_env.observation_sets == ()
-    seen = np.asarray(state.obs[26:]).reshape(n, 9)
-    for row, body in zip(seen, env.obstacle_bodies):
-        rot = d.xmat[body].reshape(3, 3)
-        np.testing.assert_allclose(row, np.concatenate([d.xpos[body] - fruit, rot[:, 0], rot[:, 2]]), atol=1e-5)
 
 
 def test_observed_time_is_the_share_of_the_episode_gone(harvest_env, harvest_fns):
