@@ -64,7 +64,7 @@ from mujoco import mjx
 from mjx_harvest.envs import harvest_scene as scene
 from mjx_harvest import control, registry
 from mjx_harvest.config import TaskConfig, require, traced_defaults
-from mjx_harvest.env import ObservationSets, State
+from mjx_harvest.env import ObservationBlocks, ObservationSets, State
 from mjx_harvest.mjx_env import MjxEnv
 
 # FR3 "ready" posture (rad), hand pointing down in front of the base.
@@ -180,13 +180,17 @@ class HarvestEnv(MjxEnv):
         return traced_defaults(HarvestParams, self.config)
 
     @property
+    def observation_blocks(self) -> ObservationBlocks:
+        """The paper's 23 numbers, then each part a config adds, in ``_observe``'s order."""
+        c = self.config
+        optional = (("fruit", 3, c.observe_fruit), ("time", 1, c.observe_time),
+                    ("contact_torque", NUM_JOINTS, c.observe_contact_torque), ("stem", 3, c.observe_stem),
+                    ("obstacles", OBSTACLE_FEATURES * len(self.obstacle_bodies), c.observe_obstacles))
+        return (("paper", 3 * NUM_JOINTS + 2),) + tuple((name, size) for name, size, on in optional if on)
+
+    @property
     def observation_size(self) -> int:
-        fruit = 3 if self.config.observe_fruit else 0
-        clock = 1 if self.config.observe_time else 0
-        felt = NUM_JOINTS if self.config.observe_contact_torque else 0
-        stem = 3 if self.config.observe_stem else 0
-        seen = OBSTACLE_FEATURES * len(self.obstacle_bodies) if self.config.observe_obstacles else 0
-        return 3 * NUM_JOINTS + 2 + fruit + clock + felt + stem + seen
+        return sum(size for _, size in self.observation_blocks)
 
     @property
     def observation_sets(self) -> ObservationSets:
@@ -257,19 +261,21 @@ class HarvestEnv(MjxEnv):
         return layout, data
 
     def _observe(self, data: mjx.Data, fruit_pos: jax.Array, steps: jax.Array) -> jax.Array:
-        """[observation_size] the observation of ``data`` after ``steps`` agent steps."""
+        """[observation_size] the observation of ``data`` after ``steps`` agent steps, its parts
+        in ``observation_blocks``'s order."""
         q, qd = data.qpos[:NUM_JOINTS], data.qvel[:NUM_JOINTS]
         tcp = data.site_xpos[self.tcp_site]
         to_fruit = fruit_pos - tcp
         pointing = data.site_xmat[self.tcp_site].reshape(3, 3)[:, 2]
         angle = jnp.arctan2(jnp.linalg.norm(jnp.cross(pointing, to_fruit)), pointing @ to_fruit)
-        paper = [jnp.sin(q), jnp.cos(q), qd, jnp.linalg.norm(to_fruit)[None], angle[None]]
-        fruit = [to_fruit] if self.config.observe_fruit else []
-        clock = [(steps / self._episode_steps)[None]] if self.config.observe_time else []
-        felt = [self.contact_torque(data)] if self.config.observe_contact_torque else []
-        stem = [data.xmat[self.obstacle_bodies[0]].reshape(3, 3)[:, 2]] if self.config.observe_stem else []
-        seen = [self._obstacles_seen(data, fruit_pos)] if self.config.observe_obstacles else []
-        return jnp.concatenate(paper + fruit + clock + felt + stem + seen)
+        parts = {"paper": lambda: jnp.concatenate([jnp.sin(q), jnp.cos(q), qd, jnp.linalg.norm(to_fruit)[None],
+                                                   angle[None]]),
+                 "fruit": lambda: to_fruit,
+                 "time": lambda: (steps / self._episode_steps)[None],
+                 "contact_torque": lambda: self.contact_torque(data),
+                 "stem": lambda: data.xmat[self.obstacle_bodies[0]].reshape(3, 3)[:, 2],
+                 "obstacles": lambda: self._obstacles_seen(data, fruit_pos)}
+        return jnp.concatenate([parts[name]() for name, _ in self.observation_blocks])
 
     @staticmethod
     def contact_torque(data: mjx.Data) -> jax.Array:

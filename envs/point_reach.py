@@ -17,7 +17,7 @@ from flax import struct
 
 from mjx_harvest import registry
 from mjx_harvest.config import TaskConfig, require
-from mjx_harvest.env import Env, State
+from mjx_harvest.env import Env, ObservationBlocks, State
 
 
 @dataclasses.dataclass(frozen=True)
@@ -50,8 +50,12 @@ class PointReachEnv(Env):
         return PointReachParams(max_speed=jnp.asarray(self.config.max_speed, jnp.float32))
 
     @property
+    def observation_blocks(self) -> ObservationBlocks:
+        return (("position_goal", 4),) + ((("distance", 1),) if self.config.observe_distance else ())
+
+    @property
     def observation_size(self) -> int:
-        return 5 if self.config.observe_distance else 4
+        return sum(size for _, size in self.observation_blocks)
 
     @property
     def action_size(self) -> int:

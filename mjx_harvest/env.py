@@ -20,6 +20,8 @@ from flax import struct
 
 # (offset, count, size) per set of like items in an observation (Env.observation_sets)
 ObservationSets = tuple[tuple[int, int, int], ...]
+# (name, size) per part of an observation, in order (Env.observation_blocks)
+ObservationBlocks = tuple[tuple[str, int], ...]
 
 
 @struct.dataclass
@@ -78,6 +80,13 @@ class Env(abc.ABC):
     def num_agents(self) -> int:
         """Number of agents; 1 means no agent axis."""
         return 1
+
+    @property
+    def observation_blocks(self) -> ObservationBlocks:
+        """``(name, size)`` of each part of the observation, in order, the sizes summing to
+        ``observation_size``: what a warm start (``warm_start``) matches a source run's inputs
+        by when a config adds parts. One part by default."""
+        return (("observation", self.observation_size),)
 
     @property
     def observation_sets(self) -> ObservationSets:

@@ -173,15 +173,18 @@ def _start(run_dir: RunDir, spec: RunSpec, compiled: Compiled, mgr, resume: bool
         done, state, progress = checkpoints.restore_latest(mgr, compiled.state_like)
         return done, state, progress["wall_clock_s"]
     state = compiled.init(seed_keys(spec))
-    return 0, warm_started(spec, state) if spec.init_from else state, 0.0
+    return 0, warm_started(spec, state, compiled.env) if spec.init_from else state, 0.0
 
 
-def warm_started(spec: RunSpec, state: Any) -> Any:
-    """The fresh ``state`` [seeds, ...] with the learned fields of ``spec.init_from``'s best seed
-    (``warm_start``; ``exported_seed``: its latest checkpoint, else its exported weights)."""
+def warm_started(spec: RunSpec, state: Any, env: Env) -> Any:
+    """The fresh ``state`` [seeds, ...] of ``spec``'s ``env`` with the learned fields of
+    ``spec.init_from``'s best seed (``warm_start``; ``exported_seed``: its latest checkpoint,
+    else its exported weights)."""
     source, source_spec = warm_start.source_of(spec)
-    _, seed_state = exported_seed(source, source_spec, build_run(source_spec)[1])
-    return warm_start.apply(state, learned_fields(spec.algo, seed_state))
+    source_env, source_chunked = build_run(source_spec)
+    _, seed_state = exported_seed(source, source_spec, source_chunked)
+    return warm_start.apply(state, learned_fields(spec.algo, seed_state), source_env.observation_blocks,
+                            env.observation_blocks)
 
 
 def learned_fields(algo: str, seed_state: Any) -> dict[str, Any]:

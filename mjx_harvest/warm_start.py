@@ -8,10 +8,12 @@ of reach (``--override brick_azimuth_rad=2.5``), then trained with it. Only the 
 are copied, from the source run's best seed to every seed of the new run; optimisers, replay
 buffer, env states and counters start fresh, so the new run's env steps count from 0.
 
-The new run may observe more than the source where its config appends inputs after the
-source's (harvest's ``observe_obstacles`` or ``observe_fruit`` on a blind policy): the
-source's networks are then widened with zero weights on the new inputs (``widen_inputs``), so
-the warm run starts out acting as the source did and learns what the new inputs are worth.
+The new run may observe more than the source where its config adds parts to the source's
+observation (harvest's ``observe_stem`` or ``observe_obstacles`` on a blind policy, or
+``observe_time`` on one that sees the canopy): the parts are matched by name
+(``Env.observation_blocks``, wherever each sits), and the source's networks are widened with
+zero weights on the new inputs (``widen_inputs``), so the warm run starts out acting as the
+source did and learns what the new inputs are worth.
 """
 
 import functools
@@ -19,8 +21,10 @@ from typing import Any
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from mjx_harvest import checkpoints
+from mjx_harvest.env import ObservationBlocks
 from mjx_harvest.policy_weights import weights_path
 from mjx_harvest.run_dir import RunDir, RunSpec
 
@@ -42,46 +46,79 @@ def source_of(spec: RunSpec) -> tuple[RunDir, RunSpec]:
     return source, source_spec
 
 
-def widen_inputs(learned: dict[str, Any], state: Any) -> dict[str, Any]:
-    """``learned`` (one seed, observations [source]) fitted to the fresh ``state`` [seeds, ...]
-    that observes ``extra`` more numbers, appended after the source's [source + extra].
+def input_rows(source: ObservationBlocks, ours: ObservationBlocks) -> np.ndarray:
+    """[source observation] the index in ``ours``'s observation of each of ``source``'s inputs,
+    their parts (``Env.observation_blocks``) matched by name wherever each sits. Raises
+    ValueError naming a part of the source's observation that ``ours`` lacks or sizes otherwise."""
+    offsets = dict(zip((name for name, _ in ours), np.cumsum([0] + [size for _, size in ours])))
+    sizes = dict(ours)
+    rows = []
+    for name, size in source:
+        if sizes.get(name) != size:
+            ours_of_it = f"observes {sizes[name]} numbers of it" if name in sizes else "observes none of it"
+            raise ValueError(f"--init-from: the source run observes {name!r} ({size} numbers) and this run "
+                             f"{ours_of_it} (its parts: {list(ours)}): observe what the source did and add "
+                             "parts to it")
+        rows.append(offsets[name] + np.arange(size))
+    return np.concatenate(rows)
 
-    Each network's first-layer kernel [source (+ act), hidden] gets ``extra`` zero rows after
-    its ``source`` observation rows, so that the widened network computes what the source's
-    did whatever the new inputs are. The observation statistics get the new inputs' mean and
-    variance over ``state``'s reset observations, weighted by the source's sample count so
-    that they update at the same rate as the rest. Unchanged where ``state`` observes no more.
+
+def widen_inputs(learned: dict[str, Any], rows: np.ndarray, new_obs: jax.Array) -> dict[str, Any]:
+    """``learned`` (one seed, observations [source]) fitted to a run whose observation
+    [ours] holds the source's inputs at ``rows`` [source] (``input_rows``) and new ones
+    elsewhere, of which ``new_obs`` [n, ours] are reset observations.
+
+    Each network's first-layer kernel [source (+ act), hidden] gets its source rows moved to
+    ``rows`` and zero rows for the new inputs (the action rows, a critic's, after them), so
+    that the widened network computes what the source's did whatever the new inputs are. The
+    observation statistics get the new inputs' mean and variance over ``new_obs``, weighted
+    by the source's sample count so that they update at the same rate as the rest.
+    Unchanged where the observation is the source's. Raises ValueError where it is not and a
+    network encodes sets of items (``set_encoder``), whose first layers this cannot widen.
     """
     stats = learned["obs_stats"]
-    source = stats.mean.shape[-1]
-    extra = state.obs_stats.mean.shape[-1] - source
-    if extra <= 0:
+    ours = new_obs.shape[-1]
+    if np.array_equal(rows, np.arange(ours)):
         return learned
-    new_inputs = state.env_state.obs[..., source:].reshape(-1, extra)
-    widened = {name: jax.tree_util.tree_map_with_path(functools.partial(_widen_first_kernel, at=source, extra=extra),
-                                                      tree)
-               for name, tree in learned.items() if name != "obs_stats"}
-    widened["obs_stats"] = stats.replace(mean=jnp.concatenate([stats.mean, new_inputs.mean(axis=0)]),
-                                         m2=jnp.concatenate([stats.m2, new_inputs.var(axis=0) * stats.count]))
+    paths = [path for tree in learned.values() for path, _ in jax.tree_util.tree_leaves_with_path(tree)]
+    if any(name.startswith("SetTorso") for path in paths for name in _names(path)):
+        raise ValueError("--init-from: this run's observation has other parts than the source's, and its "
+                         "networks encode sets of items (set_width > 0), whose first layers a warm start "
+                         "cannot widen: warm-start from a run that observes the same parts, or set set_width=0")
+    widen = functools.partial(_widen_first_kernel, rows=rows, ours=ours)
+    widened = {name: jax.tree_util.tree_map_with_path(widen, tree) for name, tree in learned.items()
+               if name != "obs_stats"}
+    widened["obs_stats"] = stats.replace(mean=new_obs.mean(axis=0).at[rows].set(stats.mean),
+                                         m2=(new_obs.var(axis=0) * stats.count).at[rows].set(stats.m2))
     return widened
 
 
-def _widen_first_kernel(path: tuple, leaf: jax.Array, at: int, extra: int) -> jax.Array:
-    """``leaf`` with ``extra`` zero rows inserted at row ``at`` where ``path`` names the kernel
-    of an MLP's first Dense layer (the layer that sees the observation); else ``leaf``."""
-    names = [getattr(entry, "key", None) for entry in path]
-    if names[-2:] != ["Dense_0", "kernel"]:
+def _widen_first_kernel(path: tuple, leaf: jax.Array, rows: np.ndarray, ours: int) -> jax.Array:
+    """``leaf`` [source (+ act), ...] as [ours (+ act), ...], its source rows at ``rows`` and
+    zeros elsewhere, where ``path`` names the kernel of an MLP's first Dense layer (the layer
+    that sees the observation); else ``leaf``."""
+    if _names(path)[-2:] != ["Dense_0", "kernel"]:
         return leaf
     leaf = jnp.asarray(leaf)
-    return jnp.concatenate([leaf[:at], jnp.zeros((extra,) + leaf.shape[1:], leaf.dtype), leaf[at:]])
+    source = len(rows)
+    widened = jnp.zeros((ours + leaf.shape[0] - source,) + leaf.shape[1:], leaf.dtype)
+    return widened.at[rows].set(leaf[:source]).at[ours:].set(leaf[source:])
 
 
-def apply(state: Any, learned: dict[str, Any]) -> Any:
+def _names(path: tuple) -> list[str]:
+    """The dict keys along a pytree ``path`` ("" for entries of other kinds)."""
+    return [str(getattr(entry, "key", "")) for entry in path]
+
+
+def apply(state: Any, learned: dict[str, Any], source_blocks: ObservationBlocks,
+          blocks: ObservationBlocks) -> Any:
     """``state`` [seeds, ...] with each learned field replaced by ``learned``'s (one seed,
-    copied to every seed), widened first where ``state`` observes more (``widen_inputs``).
-    Raises ValueError naming the first field whose structure or shapes differ (other hidden
-    sizes, another action size, fewer observations or new ones not appended)."""
-    learned = widen_inputs(learned, state)
+    copied to every seed), widened first where ``state``'s observation (of parts ``blocks``)
+    adds parts to the source's (``source_blocks``; ``widen_inputs``). Raises ValueError
+    naming a part of the source's observation this run lacks, or the first field whose
+    structure or shapes differ (other hidden sizes, another action size)."""
+    rows = input_rows(source_blocks, blocks)
+    learned = widen_inputs(learned, rows, state.env_state.obs.reshape(-1, state.env_state.obs.shape[-1]))
     replaced = {}
     for name, source in learned.items():
         ours = getattr(state, name)
@@ -90,6 +127,6 @@ def apply(state: Any, learned: dict[str, Any]) -> Any:
         if jax.tree.structure(ours) != jax.tree.structure(source) or our_shapes != source_shapes:
             raise ValueError(f"--init-from: the source run's {name} do not fit this run's (shapes "
                              f"{source_shapes} against {our_shapes}): keep the networks' sizes and the task's "
-                             "action the same, and its observation the same or with inputs appended")
+                             "action the same")
         replaced[name] = jax.tree.map(lambda x, s: jnp.broadcast_to(jnp.asarray(s, x.dtype), x.shape), ours, source)
     return state.replace(**replaced)

@@ -65,6 +65,7 @@ def test_observed_fruit_stem_and_obstacles_match_c_mujoco(harvest_env):
     states = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(2), 2))
     n = len(harvest_scene.mocap_names(env.config.n_branches, env.config.n_leaves)) - 1
     assert states.obs.shape == (2, env.observation_size) == (2, 23 + 3 + 3 + 9 * n)
+    assert env.observation_blocks == (("paper", 23), ("fruit", 3), ("stem", 3), ("obstacles", 9 * n))
     stems = []
     for obs, qpos, mocap_pos, mocap_quat, fruit in zip(*map(np.asarray, (
             states.obs, states.data.qpos, states.data.mocap_pos, states.data.mocap_quat, states.info["fruit_pos"]))):

@@ -14,7 +14,7 @@ from mjx_harvest.export import ArtifactTooNew, policy_info
 from mjx_harvest.policy_weights import load_weights, save_weights, weights_path
 from mjx_harvest.run_dir import RunDir, RunSpec
 from tests.test_train import PPO_SMALL, SAC_SMALL, spec_of
-from tests.test_warm_start import assert_tree_equal, fresh_state
+from tests.test_warm_start import assert_tree_equal, fresh_state, warm_started
 
 SMALL = {"ppo": PPO_SMALL, "sac": SAC_SMALL}
 
@@ -85,7 +85,7 @@ def test_a_warm_start_from_the_weights_is_the_one_from_the_checkpoint(runs):
     starts = []
     for source in (run, copy):
         spec = RunSpec.new("point_reach", algo, SMALL[algo], {}, seeds=2, init_from=str(source.root))
-        starts.append(trainer.learned_fields(algo, trainer.warm_started(spec, fresh_state(spec))))
+        starts.append(trainer.learned_fields(algo, warm_started(spec, fresh_state(spec))))
     assert_tree_equal(starts[0], starts[1])
 
 

@@ -6,10 +6,14 @@ import dataclasses
 import json
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
 from mjx_harvest import cli, trainer, warm_start
+from mjx_harvest.agents.mlp import MLP
+from mjx_harvest.agents.ppo.networks import ValueNetwork
+from mjx_harvest.agents.running_stats import RunningStats
 from mjx_harvest.algorithms import get_algorithm
 from mjx_harvest.checkpoints import CheckpointError
 from mjx_harvest.run_dir import RunDir, RunSpec
@@ -49,6 +53,11 @@ def fresh_state(spec: RunSpec):
     return jax.jit(trainer.over_seeds(chunked.init, spec.seeds))(trainer.seed_keys(spec))
 
 
+def warm_started(spec: RunSpec, fresh):
+    """``trainer.warm_started`` of the fresh state [seeds, ...] of ``spec``'s env."""
+    return trainer.warm_started(spec, fresh, trainer.build_run(spec)[0])
+
+
 def assert_tree_equal(a, b):
     assert jax.tree.structure(a) == jax.tree.structure(b)
     for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)):
@@ -60,7 +69,7 @@ def test_warm_state_has_the_source_networks_in_every_seed_and_fresh_rest(algo, p
     source, source_spec = ppo_source if algo == "ppo" else finished_run(tmp_path, algo)
     spec = dataclasses.replace(spec_of(algo, SMALL[algo], seeds=3, arena_m=1.5), init_from=str(source.root))
     fresh = fresh_state(spec)
-    warm = trainer.warm_started(spec, fresh)
+    warm = warm_started(spec, fresh)
     expected = best_seed_fields(source, source_spec)
     for name, fields in expected.items():
         for seed in range(3):
@@ -100,7 +109,7 @@ def test_a_run_that_observes_more_starts_acting_as_the_source(algo, ppo_source, 
     source, source_spec = ppo_source if algo == "ppo" else finished_run(tmp_path, algo)
     spec = dataclasses.replace(spec_of(algo, SMALL[algo], seeds=1, observe_distance=True), init_from=str(source.root))
     fresh = fresh_state(spec)
-    warm = jax.tree.map(lambda x: x[0], trainer.warm_started(spec, fresh))
+    warm = jax.tree.map(lambda x: x[0], warm_started(spec, fresh))
     seed = json.loads(source.summary.read_text())["best_seed"]
     source_state = jax.tree.map(lambda x: x[seed], latest_state(source, source_spec)[1])
     obs = np.asarray(jax.random.normal(jax.random.PRNGKey(2), (9, 5)))
@@ -157,9 +166,57 @@ def test_other_network_sizes_are_named(ppo_source):
     spec = RunSpec.new("point_reach", "ppo", {**PPO_SMALL, "hidden": (8, 8)}, {}, seeds=1,
                        init_from=str(source.root))
     with pytest.raises(ValueError, match="params do not fit"):
-        trainer.warm_started(spec, fresh_state(spec))
+        warm_started(spec, fresh_state(spec))
 
 
 def test_cli_refuses_resume_with_init_from(tmp_path):
     with pytest.raises(SystemExit, match="give one of them"):
         cli.train("point_reach", resume=tmp_path, init_from=tmp_path)
+
+
+# A source that sees the canopy, and a run that also sees the time and the stem: its new parts
+# come before the canopy's (harvest's observation_blocks order), not after all of the source's.
+SIGHTED = (("paper", 23), ("obstacles", 63))
+SIGHTED_TIMED_STEM = (("paper", 23), ("time", 1), ("stem", 3), ("obstacles", 63))
+
+
+def test_input_rows_match_the_source_parts_by_name():
+    rows = warm_start.input_rows(SIGHTED, SIGHTED_TIMED_STEM)
+    np.testing.assert_array_equal(rows, list(range(23)) + list(range(27, 90)))
+    np.testing.assert_array_equal(warm_start.input_rows(SIGHTED, SIGHTED), np.arange(86))
+    with pytest.raises(ValueError, match="observes 'obstacles' \\(63 numbers\\) and this run observes none of it"):
+        warm_start.input_rows(SIGHTED, (("paper", 23), ("stem", 3)))
+    with pytest.raises(ValueError, match="observes 'obstacles' \\(63 numbers\\) and this run observes 45 numbers"):
+        warm_start.input_rows(SIGHTED, (("paper", 23), ("obstacles", 45)))
+
+
+def test_a_network_widened_between_its_inputs_computes_what_the_source_did():
+    """Source [86] -> ours [90] with 4 new inputs at 23..26: the widened network on any
+    observation equals the source's on the source's inputs of it, and the new inputs'
+    statistics are those of the reset observations at the source's sample count."""
+    net = MLP((16,), 2)
+    source_obs = jax.random.normal(jax.random.PRNGKey(0), (5, 86))
+    stats = RunningStats(count=jnp.asarray(40.0), mean=jnp.linspace(-1, 1, 86), m2=jnp.linspace(1, 3, 86))
+    learned = {"policy": net.init(jax.random.PRNGKey(1), source_obs), "obs_stats": stats}
+    rows = warm_start.input_rows(SIGHTED, SIGHTED_TIMED_STEM)
+    new_obs = jax.random.normal(jax.random.PRNGKey(2), (12, 90)) * 2 + 1
+    widened = warm_start.widen_inputs(learned, rows, new_obs)
+    obs = jax.random.normal(jax.random.PRNGKey(3), (5, 90))
+    np.testing.assert_allclose(net.apply(widened["policy"], obs), net.apply(learned["policy"], obs[:, rows]),
+                               rtol=1e-6, atol=1e-6)
+    new = np.setdiff1d(np.arange(90), rows)
+    np.testing.assert_array_equal(new, [23, 24, 25, 26])
+    out = widened["obs_stats"]
+    np.testing.assert_array_equal(out.mean[rows], stats.mean)
+    np.testing.assert_array_equal(out.m2[rows], stats.m2)
+    np.testing.assert_allclose(out.mean[new], np.asarray(new_obs)[:, new].mean(axis=0), rtol=1e-5)
+    np.testing.assert_allclose(out.m2[new] / 40.0, np.asarray(new_obs)[:, new].var(axis=0), rtol=1e-5)
+
+
+def test_a_set_encoded_network_is_not_widened_silently():
+    value = ValueNetwork((8,), sets=((23, 7, 9),), set_width=4)
+    learned = {"value": value.init(jax.random.PRNGKey(0), jnp.zeros((1, 86))),
+               "obs_stats": RunningStats(count=jnp.asarray(1.0), mean=jnp.zeros(86), m2=jnp.ones(86))}
+    rows = warm_start.input_rows(SIGHTED, SIGHTED_TIMED_STEM)
+    with pytest.raises(ValueError, match="set_width=0"):
+        warm_start.widen_inputs(learned, rows, jnp.zeros((2, 90)))
