@@ -45,6 +45,8 @@ def test_shapes_and_finite_values(contract):
     state = reset(jax.random.PRNGKey(0))
     agent_axis = () if env.num_agents == 1 else (env.num_agents,)
     assert state.obs.shape == (BATCH, *agent_axis, env.observation_size)
+    names = [name for name, _ in env.observation_blocks]  # the parts a warm start matches by name
+    assert len(set(names)) == len(names) and sum(size for _, size in env.observation_blocks) == env.observation_size
     assert state.reward.shape == (BATCH, *agent_axis)
     assert state.done.shape == (BATCH,)
     for i in range(env.episode_length + 1):  # crosses an auto-reset
