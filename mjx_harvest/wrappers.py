@@ -9,7 +9,7 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 
-from mjx_harvest.env import Env, ObservationSets, State
+from mjx_harvest.env import Env, ObservationBlocks, ObservationSets, State
 
 
 class Wrapper(Env):
@@ -42,6 +42,10 @@ class Wrapper(Env):
     @property
     def num_agents(self) -> int:
         return self.env.num_agents
+
+    @property
+    def observation_blocks(self) -> ObservationBlocks:
+        return self.env.observation_blocks
 
     @property
     def observation_sets(self) -> ObservationSets:

@@ -34,6 +34,8 @@ class Walk(Env):
     observation_size = 2
     action_size = 1
     episode_length = 100
+    observation_blocks = (("position", 1), ("start", 1))
+    observation_sets = ((0, 2, 1),)
 
 
 def test_episode_limit_truncates():
@@ -59,6 +61,13 @@ def test_auto_reset_starts_a_new_episode_and_keeps_the_final_obs():
     assert float(state.info["final_obs"][0]) >= 5  # the old episode's last observation
     assert abs(float(state.obs[0])) < 1 and float(state.obs[1]) != start  # a fresh start
     assert float(state.reward) >= 5  # the finished step's reward is kept
+
+
+def test_wrappers_pass_on_the_named_parts_and_sets_of_the_observation():
+    """What a warm start and a set encoder read of an env reads the same through its wrappers."""
+    env = Batched(AutoReset(EpisodeLimit(Walk(), 3)), 4)
+    assert env.observation_blocks == (("position", 1), ("start", 1))
+    assert env.observation_sets == ((0, 2, 1),)
 
 
 def test_batched_splits_keys_and_maps_params():
