@@ -64,7 +64,7 @@ def test_auto_reset_starts_a_new_episode_and_keeps_the_final_obs():
 
 
 def test_wrappers_pass_on_the_named_parts_and_sets_of_the_observation():
-    """What a warm start and a set encoder read of an env reads the same through its wrappers."""
+    """A warm start and a set encoder read the observation's named parts and sets through the wrappers."""
     env = Batched(AutoReset(EpisodeLimit(Walk(), 3)), 4)
     assert env.observation_blocks == (("position", 1), ("start", 1))
     assert env.observation_sets == ((0, 2, 1),)
