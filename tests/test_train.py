@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import mjx_harvest
-from mjx_harvest import checkpoints, cli, policies, provenance, trainer
+from mjx_harvest import checkpoints, cli, compile_cache, policies, provenance, trainer
 from mjx_harvest.algorithms import get_algorithm
 from mjx_harvest.checkpoints import CheckpointError
 from mjx_harvest.run_dir import RunDir, RunSpec
@@ -140,11 +140,12 @@ def test_cli_says_how_to_continue_a_run_the_time_limit_stopped(tmp_path, capsys)
 
 
 @pytest.fixture
-def cache_every_program():
-    """The compilation cache keeps programs of any compile time (point_reach's take under
-    the second ``enable_compile_cache`` asks for)."""
+def cache_every_program(monkeypatch):
+    """The compilation cache keeps programs of any compile time, also where the CLI enables
+    it again: point_reach's compile in less than ``MIN_COMPILE_TIME_S`` on a fast machine."""
     option = "jax_persistent_cache_min_compile_time_secs"
     before = getattr(jax.config, option)
+    monkeypatch.setattr(compile_cache, "MIN_COMPILE_TIME_S", 0.0)
     jax.config.update(option, 0.0)
     yield
     jax.config.update(option, before)
