@@ -5,7 +5,10 @@
 # stage A: the PPO GPU preset blind, at the paper's r_c, cut at TA seconds (250) into RUN_A;
 # stage B: --init-from RUN_A at r_c=RC (20) with observe_obstacles=SIGHT (true: the networks
 # widened with zero weights on the canopy's inputs) and the task overrides B_OVERRIDES (none;
-# e.g. "k_e=0.07", a dearer joule), cut at TB seconds (230) into RUN_B. Both
+# e.g. "k_e=0.07", a dearer joule), cut at TB seconds (230) into RUN_B. A_OVERRIDES (none)
+# are stage A's own task overrides, e.g. "observe_stem=true" to see the stem's axis from the
+# start; stage B must then name them too (B_OVERRIDES), as a warm start does not drop an
+# input its source saw. Both
 # by experiments/harvest_ppo_cut.sh, compilation included, seed SEED (0). Stage A is trained
 # only where RUN_A holds no policy yet, so that one stage A serves several stage Bs: e.g.
 # SIGHT=false with the same TB, the blind control of a sight stage.
@@ -37,7 +40,8 @@ if [ ! -f "$RUN_A/policy.jaxexport" ]; then
       > "$RUN_B/compile_ahead.log" 2>&1 &
     ahead=$!
   fi
-  TRAIN_S=${TA:-250} bash "$here/harvest_ppo_cut.sh" "$RUN_A" --seed "${SEED:-0}" --override "${soft[@]}" "$@" \
+  TRAIN_S=${TA:-250} bash "$here/harvest_ppo_cut.sh" "$RUN_A" --seed "${SEED:-0}" \
+    --override "${soft[@]}" ${A_OVERRIDES:-} "$@" \
     || { status=$?; [ -n "$ahead" ] && kill "$ahead"; exit "$status"; }
 fi
 if [ -n "$ahead" ] && ! wait "$ahead"; then
