@@ -61,9 +61,14 @@ class Compiled:
     state_like: Any
 
 
+def make_env(spec: RunSpec) -> Env:
+    """The env of ``spec``'s task and task config."""
+    return registry.make(spec.task, **dataclasses.asdict(spec.task_config))
+
+
 def build_run(spec: RunSpec) -> tuple[Env, chunks.Chunked]:
     """The env and the chunked learner of ``spec``, nothing traced yet."""
-    env = registry.make(spec.task, **dataclasses.asdict(spec.task_config))
+    env = make_env(spec)
     return env, get_algorithm(spec.algo).make_chunked(spec.algo_config, env)
 
 
@@ -176,6 +181,14 @@ def _start(run_dir: RunDir, spec: RunSpec, compiled: Compiled, mgr, resume: bool
     return 0, warm_started(spec, state, compiled.env) if spec.init_from else state, 0.0
 
 
+def check_warm_start(spec: RunSpec) -> None:
+    """Refuses ``spec.init_from`` before anything compiles: a run of another learner or task,
+    one with nothing to start from (``warm_start.source_of``), or one that observes a part of
+    the observation that ``spec``'s task config does not (``warm_start.input_rows``)."""
+    _, source_spec = warm_start.source_of(spec)
+    warm_start.input_rows(make_env(source_spec).observation_blocks, make_env(spec).observation_blocks)
+
+
 def warm_started(spec: RunSpec, state: Any, env: Env) -> Any:
     """The fresh ``state`` [seeds, ...] of ``spec``'s ``env`` with the learned fields of
     ``spec.init_from``'s best seed (``warm_start``; ``exported_seed``: its latest checkpoint,
@@ -273,7 +286,7 @@ def train_run(run_dir: RunDir, spec: RunSpec | None = None, resume: bool = False
     if not resume:
         refuse_existing_run(run_dir)
         if spec.init_from:
-            warm_start.source_of(spec)
+            check_warm_start(spec)
         run_dir.write_spec(spec)
     run_dir.summary.unlink(missing_ok=True)  # a stopped run's, until this one ends
     start = time.perf_counter()

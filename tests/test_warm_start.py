@@ -4,6 +4,7 @@ errors before anything compiles."""
 
 import dataclasses
 import json
+import shutil
 
 import jax
 import jax.numpy as jnp
@@ -149,6 +150,19 @@ def test_a_source_of_another_learner_or_task_is_refused_before_compiling(ppo_sou
     monkeypatch.setattr(trainer, "compile_run", lambda spec: pytest.fail("compiled before refusing"))
     with pytest.raises(error, match=message):
         trainer.train_run(RunDir(tmp_path), spec)
+
+
+def test_a_source_that_observes_a_part_this_run_lacks_is_refused_before_compiling(ppo_source, tmp_path,
+                                                                                    monkeypatch):
+    """A source whose config observes the goal distance (its checkpoint copied from a run
+    that did not: nothing of it is read), onto a run that does not observe it."""
+    source = RunDir(tmp_path / "source")
+    shutil.copytree(ppo_source[0].root, source.root)
+    source.write_spec(spec_of("ppo", PPO_SMALL, observe_distance=True))
+    spec = RunSpec.new("point_reach", "ppo", PPO_SMALL, {}, init_from=str(source.root))
+    monkeypatch.setattr(trainer, "compile_run", lambda spec: pytest.fail("compiled before refusing"))
+    with pytest.raises(ValueError, match="observes 'distance' \\(1 numbers\\) and this run observes none of it"):
+        trainer.train_run(RunDir(tmp_path / "warm"), spec)
 
 
 def test_a_source_without_checkpoint_or_config_is_an_error(tmp_path):
