@@ -37,7 +37,7 @@ from rich.table import Table
 
 from mjx_harvest.envs import harvest_table
 from mjx_harvest.evaluate import evaluate_layouts
-from mjx_harvest.nudge import NudgeDims, nudge_after_steps, nudge_components, nudged
+from mjx_harvest.nudge import NudgeDims, make_nudge, nudged
 from mjx_harvest.policies import resolve
 from mjx_harvest.provenance import provenance, write_json
 
@@ -93,8 +93,7 @@ def main(policy: str, episodes: int = 128, trials: int = 32, noise_stds: tuple[f
         raise SystemExit(str(error)) from error
     env = mjx_harvest.make("harvest", **choice.task_config)
     try:
-        after_steps = nudge_after_steps(env.config, nudge_after_s)
-        dims = nudge_components("harvest", env.config, nudge_dims)
+        nudge = make_nudge("harvest", env.config, env.action_size, after_s=nudge_after_s, dims=nudge_dims)
     except ValueError as error:
         raise SystemExit(str(error)) from error
     params = env.default_params().replace(**choice.param_overrides)
@@ -104,7 +103,8 @@ def main(policy: str, episodes: int = 128, trials: int = 32, noise_stds: tuple[f
         first = jax.device_get(jax.jit(lambda k: evaluate_layouts(env, choice.policy, k, params))(keys))
     failed = np.flatnonzero(np.asarray(first["success"]) <= 0)
     repeats = jnp.repeat(keys[failed], trials, axis=0)
-    play = jax.jit(lambda k, std: evaluate_layouts(env, nudged(choice.policy, std, after_steps, dims), k, params))
+    play = jax.jit(lambda k, std: evaluate_layouts(
+        env, nudged(choice.policy, std, nudge.after_steps, nudge.mask), k, params))
     passes = {}
     for std in noise_stds:
         with console.status(f"nudged pass, std {std}: {len(failed)} failed layouts x {trials} trials"):
@@ -115,7 +115,7 @@ def main(policy: str, episodes: int = 128, trials: int = 32, noise_stds: tuple[f
     summary = {"deterministic": harvest_table.summarise(first), "failed_layouts": failed.tolist(),
                "nudged_by_std": passes, **any_nudge(passes, episodes)}
     write_json(out, {**provenance(), "policy": policy, "episodes": episodes, "trials": trials, "seed": seed,
-                     "nudge_after_steps": after_steps, "nudge_dims": nudge_dims, **summary})
+                     "nudge_after_steps": int(nudge.after_steps), "nudge_dims": nudge_dims, **summary})
     _print(console, summary, episodes, trials)
 
 

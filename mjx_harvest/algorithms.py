@@ -1,10 +1,13 @@
 """The learners ``mjx-harvest train --algo`` knows, behind one interface.
 
 Each is a config class (a ``TaskConfig``: checked overrides), ``make_chunked(config, env)``
-(the run in chunks, ``agents.chunks.Chunked``) and ``deterministic_policy(config, env,
-state)`` (``obs [..., obs] -> action [..., act]``, observation normalisation folded in), and
-``learned_fields``, the train state's fields a warm start copies from another run (networks,
-temperature, observation statistics; not optimisers, buffers or env states).
+(the run in chunks, ``agents.chunks.Chunked``), ``deterministic_policy(config, env, state)``
+(``obs [..., obs] -> action [..., act]``, observation normalisation folded in), the same
+split into ``deterministic_inference(config, env)`` (``(params, obs) -> action``) and
+``policy_params(config, state)`` (its ``params``: weights and observation statistics), so
+that one compiled program plays every policy of one architecture, and ``learned_fields``,
+the train state's fields a warm start copies from another run (networks, temperature,
+observation statistics; not optimisers, buffers or env states).
 """
 
 from typing import Any, Callable, NamedTuple
@@ -20,13 +23,17 @@ class Algorithm(NamedTuple):
     config_class: type
     make_chunked: Callable[[Any, Env], Chunked]
     deterministic_policy: Callable[[Any, Env, Any], Callable]
+    deterministic_inference: Callable[[Any, Env], Callable]
+    policy_params: Callable[[Any, Any], Any]
     learned_fields: tuple[str, ...]
 
 
 ALGORITHMS = {
-    "sac": Algorithm(sac.SACConfig, sac.make_chunked, sac.deterministic_policy,
+    "sac": Algorithm(sac.SACConfig, sac.make_chunked, sac.deterministic_policy, sac.deterministic_inference,
+                     sac.policy_params,
                      ("actor_params", "critic_params", "target_critic_params", "log_alpha", "obs_stats")),
-    "ppo": Algorithm(ppo.PPOConfig, ppo.make_chunked, ppo.deterministic_policy, ("params", "obs_stats")),
+    "ppo": Algorithm(ppo.PPOConfig, ppo.make_chunked, ppo.deterministic_policy, ppo.deterministic_inference,
+                     lambda _, train_state: ppo.policy_params(train_state), ("params", "obs_stats")),
 }
 
 

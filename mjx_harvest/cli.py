@@ -7,12 +7,12 @@
     mjx-harvest trace ball_balance --policy pd_clear sac=runs/ball_balance_sac --seconds 4
 """
 
-import dataclasses
+import functools
 import math
 import sys
 import time
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated, Literal, NamedTuple
 
 import jax
 import tyro
@@ -22,11 +22,12 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from mjx_harvest import registry, train_presets
 from mjx_harvest.checkpoints import CheckpointError
 from mjx_harvest.compile_cache import DEFAULT_CACHE_DIR, enable_compile_cache
+from mjx_harvest.env import Env
 from mjx_harvest.envs import ball_balance_table, harvest_table
 from mjx_harvest.episode_trace import episode_ends, make_trace, plot_trace
 from mjx_harvest.evaluate import make_segments
 from mjx_harvest.export import policy_info
-from mjx_harvest.nudge import NudgeDims, nudge_after_steps, nudge_components, nudged
+from mjx_harvest.nudge import Nudge, NudgeDims, make_nudge, nudgeable
 from mjx_harvest.overrides import parse_overrides
 from mjx_harvest.policies import EvalPolicy, resolve
 from mjx_harvest.run_dir import RunDir, RunSpec
@@ -83,13 +84,13 @@ def evaluate(
     env = registry.make(task, **overrides)
     chosen = [resolve(task, text, env) for text in policy]
     nudge = {"std": nudge_std, "after_s": nudge_after_s, "dims": nudge_dims}
+    plays = [_play(task, choice, overrides, nudge if nudge_std > 0 else {}) for choice in chosen]
     if nudge_std > 0:
-        chosen = [_nudge(task, choice, overrides, nudge) for choice in chosen]
         console.print(f"every policy plays nudged: noise of std {nudge_std:g} from {nudge_after_s:g} s on, on "
                       f"--nudge-dims {nudge_dims} (a rule beside the policy)")
     _say_reward_weights(chosen, env.config)
     enable_compile_cache()
-    rows = _run_policies(task, overrides, chosen, episodes, seed, table.summarise)
+    rows = _run_policies(plays, episodes, seed, table.summarise)
     if nudge_std > 0:
         rows = {name: {**row, "nudge": nudge} for name, row in rows.items()}
     training = {p.name: _training_row(p.training) for p in chosen if p.training}
@@ -146,13 +147,20 @@ def trace(
     console.print(f"wrote {out}")
 
 
-def _nudge(task: str, choice: EvalPolicy, overrides: dict, nudge: dict) -> EvalPolicy:
-    """``choice`` playing ``nudged`` by ``nudge`` (std, after_s, dims), checked against the
-    task config it plays in."""
-    config = registry.make_config(task, **{**choice.task_config, **overrides})
-    after_steps = nudge_after_steps(config, nudge["after_s"])
-    dims = nudge_components(task, config, nudge["dims"])
-    return choice._replace(policy=nudged(choice.policy, nudge["std"], after_steps, dims))
+class Play(NamedTuple):
+    """A policy as ``eval`` plays it: ``choice`` in ``env`` (its task config, ``--override`` on
+    top) with the ``Nudge`` ``nudge`` (std 0: none)."""
+
+    choice: EvalPolicy
+    env: Env
+    nudge: Nudge
+
+
+def _play(task: str, choice: EvalPolicy, overrides: dict, nudge: dict) -> Play:
+    """``choice`` in its env with ``nudge`` (std, after_s, dims; {}: none), checked against
+    the task config it plays in, before anything compiles."""
+    env = registry.make(task, **{**choice.task_config, **overrides})
+    return Play(choice, env, make_nudge(task, env.config, env.action_size, **nudge))
 
 
 def _say_reward_weights(chosen: list[EvalPolicy], config) -> None:
@@ -170,23 +178,23 @@ def _training_row(summary: dict) -> dict:
                                     "command", "stages") if k in summary}
 
 
-def _run_policies(task: str, overrides: dict, chosen: list[EvalPolicy], episodes: int, seed: int,
-                  summarise) -> dict[str, dict]:
+def _run_policies(plays: list[Play], episodes: int, seed: int, summarise) -> dict[str, dict]:
     """A results row per policy, its episodes played in segments (``make_segments``) with a
-    progress bar; policies of one task config share its compiled reset, policies that share
-    a function too share the compiled steps; both programs go to the compilation cache."""
+    progress bar; policies of one task config share its compiled reset, policies of one
+    architecture (``EvalPolicy.program``) too share the compiled steps, their weights and
+    nudges its inputs; both programs go to the compilation cache, for later runs too."""
     rows, starts, advances = {}, {}, {}
     with Progress(console=console, transient=True) as progress:
-        for choice in chosen:
-            env = registry.make(task, **{**choice.task_config, **overrides})
+        for choice, env, nudge in plays:
             config_key = repr(sorted(choice.task_config.items()))
-            segments = make_segments(env, choice.policy, episodes)
+            segments = make_segments(env, nudgeable(choice.act), episodes)
             start = starts.setdefault(config_key, jax.jit(segments.start))
-            advance = advances.setdefault((id(choice.policy), config_key), jax.jit(segments.advance))
+            advance = advances.setdefault((choice.program, config_key), jax.jit(segments.advance))
             params = env.default_params().replace(**choice.param_overrides)
             began = time.perf_counter()
             played = start(jax.random.PRNGKey(seed), params)
-            played = _play_segments(f"{choice.name}: {episodes} episodes", segments, advance, played, progress,
+            played = _play_segments(f"{choice.name}: {episodes} episodes", segments,
+                                    functools.partial(advance, inputs=(choice.weights, nudge)), played, progress,
                                     env.episode_length)
             rows[choice.name] = {**summarise(played.totals), "wall_clock_s": time.perf_counter() - began}
             if rows[choice.name]["nan_action_episodes"]:

@@ -4,9 +4,12 @@
 programs (a training run's evaluations). ``make_segments`` is the same evaluation cut into
 a reset program and a program of a fixed number of agent steps, for a host loop that shows
 progress between them: neither holds a host callback, so JAX's persistent compilation cache
-keeps both, and the reset program serves every policy of an env.
+keeps both; the reset program serves every policy of an env, and the steps program, whose
+policy takes its arrays (weights, a nudge's settings) as inputs, every policy of one
+architecture.
 """
 
+import functools
 from typing import Any, Callable, NamedTuple
 
 import jax
@@ -17,6 +20,8 @@ from mjx_harvest.wrappers import Batched
 
 # A batched policy: state with a leading batch axis -> actions [batch, act] in [-1, 1].
 Policy = Callable[[State], jax.Array]
+# The same with its arrays as an input: (inputs, state) -> actions [batch, act].
+PolicyOf = Callable[[Any, State], jax.Array]
 
 
 class Progress(NamedTuple):
@@ -29,12 +34,13 @@ class Progress(NamedTuple):
 
 
 class Segments(NamedTuple):
-    """An evaluation in pieces: ``start(key, params)`` resets the episodes, ``advance(p)``
-    plays ``steps_per_segment`` agent steps of the policy, ``count`` advances end every
-    episode; ``Progress.totals`` then holds ``make_evaluate``'s result."""
+    """An evaluation in pieces: ``start(key, params)`` resets the episodes, ``advance(p,
+    inputs)`` plays ``steps_per_segment`` agent steps of the policy with its ``inputs``,
+    ``count`` advances end every episode; ``Progress.totals`` then holds ``make_evaluate``'s
+    result."""
 
     start: Callable[[jax.Array, Any], Progress]
-    advance: Callable[[Progress], Progress]
+    advance: Callable[[Progress, Any], Progress]
     steps_per_segment: int
     count: int
 
@@ -69,10 +75,10 @@ def make_evaluate(env: Env, policy: Policy, num_episodes: int) -> Callable[..., 
     episode of every metric the env reports. Steps after an episode ends are not counted.
     It is ``make_segments`` in one segment.
     """
-    whole = make_segments(env, policy, num_episodes, segments=1)
+    whole = make_segments(env, lambda _, state: policy(state), num_episodes, segments=1)
 
     def evaluate(key: jax.Array, params: Any = None) -> dict[str, jax.Array]:
-        return whole.advance(whole.start(key, params)).totals
+        return whole.advance(whole.start(key, params), None).totals
 
     return evaluate
 
@@ -93,10 +99,12 @@ def segment_length(episode_length: int, segments: int) -> int:
     return next(n for n in range(most, 0, -1) if episode_length % n == 0)
 
 
-def make_segments(env: Env, policy: Policy, num_episodes: int, segments: int = 20) -> Segments:
-    """``make_evaluate``'s evaluation in about ``segments`` pieces (``Segments``)."""
+def make_segments(env: Env, policy: PolicyOf, num_episodes: int, segments: int = 20) -> Segments:
+    """``make_evaluate``'s evaluation in about ``segments`` pieces (``Segments``) of the
+    policy ``policy(inputs, state)``, its ``inputs`` given to each advance."""
     batched = Batched(env, num_episodes)
     steps = segment_length(env.episode_length, segments)
     return Segments(start=lambda key, params=None: _start(batched, key, params),
-                    advance=lambda progress: _advance(batched, policy, progress, steps),
+                    advance=lambda progress, inputs: _advance(
+                        batched, functools.partial(policy, inputs), progress, steps),
                     steps_per_segment=steps, count=env.episode_length // steps)

@@ -4,7 +4,8 @@ the episode on, a rule beside the policy (beyond the papers) that frees an arm a
     mjx-harvest eval harvest --policy runs/harvest_ppo --nudge-std 0.15 --nudge-after-s 3 --nudge-dims null
 """
 
-from typing import Callable, Literal
+import functools
+from typing import Any, Callable, Literal, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -17,14 +18,25 @@ HARVEST_NUDGE_DIMS = {"all": slice(None), "target": slice(0, 3), "null": slice(3
 """The harvest action's components ``[x_desired (3), tau_null (7)]`` by nudge name."""
 
 
-def nudged(act: Callable[[State], jax.Array], noise_std: float, after_steps: int = 0,
-           dims: slice = slice(None)) -> Callable[[State], jax.Array]:
+class Nudge(NamedTuple):
+    """A nudge's settings as arrays, inputs of the program that plays it, so that one compiled
+    program plays a policy alone (``std`` 0) and nudged: ``std`` [] in action units,
+    ``after_steps`` [] the agent step it starts at, ``mask`` [act] 1 on the nudged components,
+    0 elsewhere."""
+
+    std: jax.Array
+    after_steps: jax.Array
+    mask: jax.Array
+
+
+def nudged(act: Callable[[State], jax.Array], noise_std: float | jax.Array, after_steps: int | jax.Array = 0,
+           mask: jax.Array | None = None) -> Callable[[State], jax.Array]:
     """The batched policy ``act(state) + noise_std * N(0, 1)``, clipped to [-1, 1], the noise
     from agent step ``after_steps`` of the episode on (before it, ``act`` alone) and on the
-    action components ``dims`` only (the others as ``act`` gives them); the noise of
-    episode i at step t is drawn from its env key, i and t (for all components, whichever
-    ``dims`` keeps), so repeats of one layout at different batch positions get different
-    noise."""
+    action components where ``mask`` [act] is 1 only (None: all; the others as ``act`` gives
+    them); the noise of episode i at step t is drawn from its env key, i and t (for all
+    components, whichever ``mask`` keeps), so repeats of one layout at different batch
+    positions get different noise. The settings may be traced."""
 
     def policy(state: State) -> jax.Array:
         actions = act(state)
@@ -32,10 +44,32 @@ def nudged(act: Callable[[State], jax.Array], noise_std: float, after_steps: int
             state.info["key"], jnp.arange(actions.shape[0]), state.info["steps"])
         noise = jax.vmap(lambda k: jax.random.normal(k, actions.shape[1:]))(keys)
         late = (state.info["steps"] >= after_steps)[:, None]  # [batch, 1]
-        chosen = jnp.zeros(actions.shape[1:]).at[dims].set(1.0)  # [action]
+        chosen = jnp.ones(actions.shape[1:]) if mask is None else mask  # [act]
         return jnp.clip(actions + noise_std * noise * late * chosen, -1.0, 1.0)
 
     return policy
+
+
+def nudgeable(act: Callable[[Any, State], jax.Array]) -> Callable[[tuple[Any, Nudge], State], jax.Array]:
+    """``play((weights, nudge), state)``: the batched ``act(weights, state)`` ``nudged`` by the
+    ``Nudge`` ``nudge``; both are the program's inputs, so that one compiled program plays
+    every policy of ``act``'s architecture, alone and nudged."""
+
+    def play(inputs: tuple[Any, Nudge], state: State) -> jax.Array:
+        weights, nudge = inputs
+        return nudged(functools.partial(act, weights), nudge.std, nudge.after_steps, nudge.mask)(state)
+
+    return play
+
+
+def make_nudge(task: str, config, action_size: int, std: float = 0.0, after_s: float = 0.0,
+               dims: NudgeDims = "all") -> Nudge:
+    """The ``Nudge`` of noise ``std`` from ``after_s`` [s] on (0: from the start, for a task
+    config of any kind), on ``dims`` (std 0: none), checked against ``task``'s ``config``
+    (``nudge_after_steps``, ``nudge_components``)."""
+    mask = jnp.zeros(action_size).at[nudge_components(task, config, dims)].set(1.0)
+    after_steps = nudge_after_steps(config, after_s) if after_s else 0
+    return Nudge(jnp.float32(std), jnp.int32(after_steps), mask)
 
 
 def nudge_components(task: str, config, dims: NudgeDims) -> slice:

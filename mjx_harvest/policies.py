@@ -6,13 +6,16 @@ exported policy files, each optionally named for the results table as ``NAME=WHA
     --policy runs/harvest_sac/policy.jaxexport
     --policy best=runs/harvest_sac/policy_best.jaxexport   the run's best-evaluated chunk
 
-An artifact of a run directory that a newer jax wrote is played rebuilt from the weights
-beside it (``policy_weights``), with a warning.
+A run directory's policy plays from the weights beside its artifact (``policy_weights``) as
+data, so that one compiled program serves every policy of one architecture, in this process
+and, through the compilation cache, in later ones. An exported policy file plays as
+exported, or where a newer jax wrote it, rebuilt from the weights beside it, with a warning.
 """
 
+import functools
 import warnings
 from pathlib import Path
-from typing import Callable, NamedTuple
+from typing import Any, Callable, NamedTuple
 
 import jax
 
@@ -30,20 +33,30 @@ TASK_BASELINES = {"harvest": harvest_baselines.baselines, "ball_balance": ball_b
 class EvalPolicy(NamedTuple):
     """A policy to evaluate and the settings it runs with.
 
-    policy: batched ``state -> actions [batch, act]``; param_overrides: traced env
-    parameters it needs (baselines); task_config: the task config it was trained with (an
-    exported policy) less its reward weights, {} for baselines; trained_reward: the reward
-    weights it was trained with that differ from the task's defaults ({} for baselines),
-    which the evaluation does not score with; training: how its run was trained, if known
-    (``RunDir.lineage_training``: a warm-started run with its sources).
+    act: batched ``act(weights, state) -> actions [batch, act]``; weights: the arrays it
+    plays with (a run's networks and observation statistics; None for baselines and
+    exported artifacts, which hold their own); program: policies with the same ``program``
+    (and task config) share ``act`` and so its compiled programs; param_overrides: traced
+    env parameters it needs (baselines); task_config: the task config it was trained with
+    (an exported policy) less its reward weights, {} for baselines; trained_reward: the
+    reward weights it was trained with that differ from the task's defaults ({} for
+    baselines), which the evaluation does not score with; training: how its run was
+    trained, if known (``RunDir.lineage_training``: a warm-started run with its sources).
     """
 
     name: str
-    policy: Callable[[State], jax.Array]
+    act: Callable[[Any, State], jax.Array]
+    weights: Any
+    program: str
     param_overrides: dict
     task_config: dict
     training: dict | None
     trained_reward: dict = {}
+
+    @property
+    def policy(self) -> Callable[[State], jax.Array]:
+        """The batched ``state -> actions [batch, act]`` with its weights in."""
+        return functools.partial(self.act, self.weights)
 
 
 def split_reward(task: str, trained_config: dict) -> tuple[dict, dict]:
@@ -66,11 +79,11 @@ def _artifact(task: str, name: str, path: Path) -> EvalPolicy:
     info = policy_info(artifact)
     if info["task"] != task:
         raise ValueError(f"the policy at {path} was trained on {info['task']!r}, not {task!r}")
-    act = _loaded(artifact)
+    act, weights, program = _from_weights(artifact) if run and _has_weights(artifact) else _loaded(artifact)
     training = _training(run or RunDir(artifact.parent), artifact, info)
     plays, trained_reward = split_reward(task, info["task_config"])
-    return EvalPolicy(name or info.get("run_dir", artifact.stem), lambda state: act(state.obs), {},
-                      plays, training, trained_reward)
+    return EvalPolicy(name or info.get("run_dir", artifact.stem), lambda w, state: act(w, state.obs), weights,
+                      program, {}, plays, training, trained_reward)
 
 
 def _training(home: RunDir, artifact: Path, info: dict) -> dict | None:
@@ -83,17 +96,33 @@ def _training(home: RunDir, artifact: Path, info: dict) -> dict | None:
     return home.lineage_training(info.get("training") if best else None)
 
 
-def _loaded(artifact: Path) -> Callable[[jax.Array], jax.Array]:
-    """``load_policy(artifact)``, or where this jax cannot read it and it lies in a run
-    directory with its weights, the policy rebuilt from them (``trainer.rebuilt_policy``)."""
+def _has_weights(artifact: Path) -> bool:
+    """Whether the weights of ``artifact`` and its run's config.json lie beside it."""
+    return weights_path(artifact).is_file() and RunDir(artifact.parent).config.is_file()
+
+
+def _from_weights(artifact: Path) -> tuple[Callable, Any, str]:
+    """``(act(weights, obs), weights, program)`` of the policy exported at ``artifact``,
+    rebuilt from the weights beside it (``trainer.rebuilt_inference``); ``program`` names its
+    learner and learner config, which with the task config fix its architecture."""
+    act, weights = trainer.rebuilt_inference(artifact)
+    spec = RunDir(artifact.parent).read_spec()
+    return act, weights, f"{spec.algo}: {spec.algo_config!r}"
+
+
+def _loaded(artifact: Path) -> tuple[Callable, Any, str]:
+    """``(act(None, obs), None, program)``: ``load_policy(artifact)``, or where this jax cannot
+    read it and it lies in a run directory with its weights, the policy rebuilt from them
+    (``_from_weights``), with a warning."""
     try:
-        return load_policy(artifact)
+        exported = load_policy(artifact)
+        return lambda _, obs: exported(obs), None, f"artifact: {artifact.resolve()}"
     except ArtifactTooNew:
-        if not (weights_path(artifact).is_file() and RunDir(artifact.parent).config.is_file()):
+        if not _has_weights(artifact):
             raise
     warnings.warn(f"this jax ({jax.__version__}) cannot read {artifact}, written by a newer one: playing the "
                   f"policy rebuilt from {weights_path(artifact).name} and the run's config.json", stacklevel=2)
-    return jax.jit(trainer.rebuilt_policy(artifact))
+    return _from_weights(artifact)
 
 
 def resolve(task: str, text: str, env) -> EvalPolicy:
@@ -114,4 +143,5 @@ def resolve(task: str, text: str, env) -> EvalPolicy:
         raise ValueError(f"unknown policy {what!r} for {task}: not a run directory or exported policy file, "
                          f"and not a baseline (choose from {choices})")
     baseline = baselines[what]
-    return EvalPolicy(name or what, baseline.policy, baseline.param_overrides, {}, None)
+    return EvalPolicy(name or what, lambda _, state: baseline.policy(state), None, f"baseline: {what}",
+                      baseline.param_overrides, {}, None)

@@ -234,14 +234,17 @@ def weights_state(spec: RunSpec, chunked: chunks.Chunked, weights: Path) -> Any:
     return like.replace(**load_weights(weights, learned_fields(spec.algo, like)))
 
 
-def rebuilt_policy(artifact: Path) -> Callable[[jax.Array], jax.Array]:
-    """The deterministic policy exported at ``artifact`` in a run directory (obs [..., obs] ->
-    action [..., act]), rebuilt under this jax from the weights beside it and the run's
-    config.json, for an artifact a newer jax wrote."""
+def rebuilt_inference(artifact: Path) -> tuple[Callable[[Any, jax.Array], jax.Array], Any]:
+    """``(act, params)``: the deterministic policy exported at ``artifact`` in a run directory
+    as ``act(params, obs [..., obs]) -> action [..., act]`` and its ``params`` (weights and
+    observation statistics), rebuilt under this jax from the weights beside it and the
+    run's config.json (``Algorithm.deterministic_inference``, ``policy_params``)."""
     spec = RunDir(artifact.parent).read_spec()
     env, chunked = build_run(spec)
     seed_state = weights_state(spec, chunked, weights_path(artifact))
-    return get_algorithm(spec.algo).deterministic_policy(spec.algo_config, env, seed_state)
+    algorithm = get_algorithm(spec.algo)
+    return (algorithm.deterministic_inference(spec.algo_config, env),
+            algorithm.policy_params(spec.algo_config, seed_state))
 
 
 def latest_state(run_dir: RunDir, spec: RunSpec, chunked: chunks.Chunked) -> Any:

@@ -106,7 +106,8 @@ def test_a_policy_plays_in_its_training_config_less_its_reward_weights():
 
 
 def test_eval_says_which_reward_weights_score_a_reweighted_policy(capsys):
-    reweighted = policies.EvalPolicy("rc10", None, {}, {}, training=None, trained_reward={"r_c": 10.0})
+    reweighted = policies.EvalPolicy("rc10", None, None, "none", {}, {}, training=None,
+                                     trained_reward={"r_c": 10.0})
     cli._say_reward_weights([reweighted], HarvestConfig())
     said = " ".join(capsys.readouterr().out.split())
     assert "rc10: trained with r_c=10; scored with the evaluated config's r_c=4.7" in said

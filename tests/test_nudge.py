@@ -8,7 +8,7 @@ import pytest
 from trigger_env import TriggerConfig, TriggerEnv
 
 from mjx_harvest.envs.harvest import HarvestConfig
-from mjx_harvest.nudge import nudge_after_steps, nudge_components, nudged
+from mjx_harvest.nudge import make_nudge, nudge_after_steps, nudge_components, nudged, nudgeable
 
 
 def _reset_batch(keys):
@@ -46,11 +46,40 @@ def test_a_nudge_on_some_components_leaves_the_others():
     """Noise on component 1 only: component 0 stays the policy's 0.5, component 1 gets the
     same noise as a nudge on every component (drawn from the same key, index and step)."""
     state = _reset_batch(jax.random.split(jax.random.PRNGKey(2), 3))
-    some = np.asarray(nudged(_half, 0.3, dims=slice(1, None))(state))
+    some = np.asarray(nudged(_half, 0.3, mask=jnp.array([0.0, 1.0]))(state))
     every = np.asarray(nudged(_half, 0.3)(state))
     np.testing.assert_array_equal(some[:, 0], np.full(3, 0.5))
     np.testing.assert_array_equal(some[:, 1], every[:, 1])
     assert not np.allclose(every[:, 1], 0.5)
+
+
+def test_a_nudge_given_as_inputs_plays_as_its_settings_do():
+    """``nudgeable``'s (weights, Nudge) inputs, harvest's ten action components: std 0 leaves
+    the policy's actions; std 0.3 from 3 s (agent step 6) on tau_null gives ``nudged``'s actions
+    with those settings at step 7 and none at step 5; one trace plays them all."""
+    state = _reset_batch(jax.random.split(jax.random.PRNGKey(3), 3))
+    traces = []
+
+    def scaled(weight, state):
+        return jnp.full((state.obs.shape[0], 10), weight)
+
+    def counted(weight, state):
+        traces.append(1)
+        return scaled(weight, state)
+
+    play = jax.jit(nudgeable(counted))
+    harvest = HarvestConfig()
+    late = make_nudge("harvest", harvest, 10, std=0.3, after_s=3.0, dims="null")
+    on_null = jnp.array([0.0] * 3 + [1.0] * 7)
+    for step, noisy in ((5, False), (7, True)):
+        at = state.replace(info={**state.info, "steps": jnp.full((3,), step, jnp.int32)})
+        alone = np.full((3, 10), 0.5)
+        expected = nudged(lambda s: scaled(0.5, s), 0.3, 6, on_null)(at) if noisy else alone
+        np.testing.assert_array_equal(play((0.5, make_nudge("harvest", harvest, 10)), at), alone)
+        np.testing.assert_allclose(play((0.5, late), at), expected, rtol=1e-6)
+    np.testing.assert_array_equal(play((0.5, late), at)[:, :3], np.full((3, 3), 0.5))
+    assert not np.allclose(play((0.5, late), at), 0.5)
+    assert len(traces) == 1
 
 
 def test_nudge_settings_are_checked_against_the_task():

@@ -8,9 +8,11 @@ import numpy as np
 import pytest
 
 import mjx_harvest
-from mjx_harvest import policies, trainer
+from mjx_harvest import cli, policies, trainer
 from mjx_harvest.checkpoints import CheckpointError
+from mjx_harvest.evaluate import make_evaluate
 from mjx_harvest.export import ArtifactTooNew, policy_info
+from mjx_harvest.nudge import make_nudge, nudgeable
 from mjx_harvest.policy_weights import load_weights, save_weights, weights_path
 from mjx_harvest.run_dir import RunDir, RunSpec
 from tests.test_train import PPO_SMALL, SAC_SMALL, spec_of
@@ -47,8 +49,8 @@ def test_a_copy_without_checkpoints_exports_its_policy_again(runs, tmp_path):
 
 def test_the_best_policy_is_rebuilt_from_its_own_weights(runs):
     _, run, _ = runs
-    rebuilt = trainer.rebuilt_policy(run.best_policy)
-    np.testing.assert_allclose(rebuilt(some_obs()), mjx_harvest.load_policy(run.best_policy)(some_obs()),
+    act, weights = trainer.rebuilt_inference(run.best_policy)
+    np.testing.assert_allclose(act(weights, some_obs()), mjx_harvest.load_policy(run.best_policy)(some_obs()),
                                rtol=1e-6, atol=1e-7)
 
 
@@ -57,6 +59,18 @@ def test_a_copy_exports_no_seed_but_the_weights_one(runs):
     other = 1 - policy_info(run.policy)["seed"]
     with pytest.raises(ValueError, match=f"exported weights are seed {1 - other}'s, not seed {other}'s"):
         trainer.export_run(copy, seed=other)
+
+
+def test_a_run_directory_plays_from_its_weights_as_its_artifact_does(runs):
+    """A run directory's policy takes its weights as inputs; a copy of the run shares its
+    program; the exported file plays as exported, its weights inside."""
+    _, run, copy = runs
+    from_weights = policies.resolve("point_reach", str(run.root), None)
+    exported = policies.resolve("point_reach", str(run.policy), None)
+    assert from_weights.weights is not None and exported.weights is None
+    assert from_weights.program == policies.resolve("point_reach", str(copy.root), None).program != exported.program
+    state = type("State", (), {"obs": some_obs()})
+    np.testing.assert_allclose(from_weights.policy(state), exported.policy(state), rtol=1e-6, atol=1e-7)
 
 
 def test_eval_plays_an_artifact_this_jax_cannot_read_from_its_weights(runs, monkeypatch):
@@ -68,7 +82,7 @@ def test_eval_plays_an_artifact_this_jax_cannot_read_from_its_weights(runs, monk
     expected = mjx_harvest.load_policy(run.policy)(some_obs())
     monkeypatch.setattr(policies, "load_policy", too_new)
     with pytest.warns(UserWarning, match="rebuilt from policy.weights.msgpack"):
-        played = policies.resolve("point_reach", f"copy={copy.root}", None)
+        played = policies.resolve("point_reach", f"copy={copy.policy}", None)
     state = type("State", (), {"obs": some_obs()})
     np.testing.assert_allclose(played.policy(state), expected, rtol=1e-6, atol=1e-7)
     assert played.name == "copy"
@@ -118,3 +132,33 @@ def test_weights_round_trip_exactly(tmp_path):
     save_weights(tmp_path / "w.msgpack", learned)
     like = jax.tree.map(lambda x: jax.ShapeDtypeStruct(np.shape(x), np.asarray(x).dtype), learned)
     assert_tree_equal(load_weights(tmp_path / "w.msgpack", like), learned)
+
+
+def test_eval_plays_policies_of_one_architecture_alone_and_nudged_from_one_trace(runs, monkeypatch):
+    """A run and its copy, each alone and nudged: one trace of the steps program plays all
+    four; alone, each scores as its exported artifact does in ``make_evaluate``."""
+    _, run, copy = runs
+    traces = []
+
+    def counting(act):
+        play = nudgeable(act)
+
+        def counted(inputs, state):
+            traces.append(1)
+            return play(inputs, state)
+
+        return counted
+
+    monkeypatch.setattr(cli, "nudgeable", counting)
+    env = mjx_harvest.make("point_reach")
+    plays = [cli.Play(policies.resolve("point_reach", f"{name}={where.root}", None), env,
+                      make_nudge("point_reach", env.config, env.action_size, std=std))
+             for where in (run, copy) for name, std in ((f"{where.root.name}", 0.0), (f"{where.root.name}_n", 0.5))]
+    rows = cli._run_policies(plays, 8, 3, lambda totals: {"score": float(totals["score"].mean()),
+                                                          "nan_action_episodes": 0})
+    assert len(traces) == 1
+    exported = mjx_harvest.load_policy(run.policy)
+    expected = float(make_evaluate(env, lambda state: exported(state.obs), 8)(jax.random.PRNGKey(3))["score"].mean())
+    assert rows[run.root.name]["score"] == pytest.approx(expected, rel=1e-5)
+    assert rows[copy.root.name]["score"] == pytest.approx(expected, rel=1e-5)
+    assert abs(rows[f"{run.root.name}_n"]["score"] - expected) > 1e-3 * abs(expected)

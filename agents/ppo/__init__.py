@@ -7,12 +7,13 @@
 from mjx_harvest.agents.ppo.losses import clipped_surrogate, compute_gae, ppo_loss
 from mjx_harvest.agents.ppo.networks import PPONetworks, make_inference_fn, make_ppo_networks
 from mjx_harvest.agents.ppo.train import (
-    PPOConfig, TrainState, deterministic_policy, make_chunked, make_train, policy_params)
+    PPOConfig, TrainState, deterministic_inference, deterministic_policy, make_chunked, make_train, policy_params)
 
 __all__ = [
     "PPOConfig",
     "PPONetworks",
     "TrainState",
+    "deterministic_inference",
     "deterministic_policy",
     "clipped_surrogate",
     "compute_gae",

@@ -391,12 +391,17 @@ def _counters(train_state: TrainState) -> dict[str, jax.Array]:
     return {"env_steps": train_state.env_steps, "train_steps": train_state.train_steps}
 
 
-def deterministic_policy(config: PPOConfig, env: Env, train_state: TrainState) -> Callable[[jax.Array], jax.Array]:
-    """``act(obs [..., obs]) -> action [..., act]``: the clipped mean of ``train_state``'s
-    policy, with the observation statistics folded in."""
+def deterministic_inference(config: PPOConfig, env: Env) -> Callable[[PolicyParams, jax.Array], jax.Array]:
+    """``act(params, obs [..., obs]) -> action [..., act]``: the clipped mean of the policy
+    whose ``policy_params`` are ``params``, the observation statistics among them."""
     act = make_inference_fn(make_networks(config, env))
-    params = policy_params(train_state)
-    return lambda obs: act(params, obs, jax.random.PRNGKey(0), True)
+    return lambda params, obs: act(params, obs, jax.random.PRNGKey(0), True)
+
+
+def deterministic_policy(config: PPOConfig, env: Env, train_state: TrainState) -> Callable[[jax.Array], jax.Array]:
+    """``act(obs [..., obs]) -> action [..., act]``: ``deterministic_inference`` of
+    ``train_state``'s policy."""
+    return functools.partial(deterministic_inference(config, env), policy_params(train_state))
 
 
 def evaluate_policy(config: PPOConfig, env: Env, train_state: TrainState, key: jax.Array,

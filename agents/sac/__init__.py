@@ -11,15 +11,18 @@ buffer that lives on the device) and ``train`` (``SACConfig``, ``init``, ``colle
 """
 
 from mjx_harvest.agents.sac.networks import SACNetworks, make_inference_fn, make_sac_networks
-from mjx_harvest.agents.sac.train import SACConfig, TrainState, deterministic_policy, make_chunked, make_train
+from mjx_harvest.agents.sac.train import (
+    SACConfig, TrainState, deterministic_inference, deterministic_policy, make_chunked, make_train, policy_params)
 
 __all__ = [
     "SACConfig",
     "SACNetworks",
     "TrainState",
+    "deterministic_inference",
     "deterministic_policy",
     "make_inference_fn",
     "make_sac_networks",
     "make_train",
     "make_chunked",
+    "policy_params",
 ]

@@ -391,12 +391,23 @@ def _counters(ts: TrainState) -> Metrics:
     return {"env_steps": ts.env_steps, "update_steps": ts.update_steps}
 
 
-def deterministic_policy(config: SACConfig, env: Env, ts: TrainState) -> Callable[[jax.Array], jax.Array]:
-    """``act(obs [..., obs]) -> action [..., act]``: ``tanh(mean)`` of ``ts``'s actor, with the
-    observation statistics folded in."""
+def policy_params(config: SACConfig, ts: TrainState) -> tuple[RunningStats | None, Any]:
+    """What ``deterministic_inference`` needs from a train state: ``(obs_stats or None where
+    observations are not normalised, actor_params)``."""
+    return (ts.obs_stats if config.normalize_obs else None, ts.actor_params)
+
+
+def deterministic_inference(config: SACConfig, env: Env) -> Callable[[Any, jax.Array], jax.Array]:
+    """``act(params, obs [..., obs]) -> action [..., act]``: ``tanh(mean)`` of the actor whose
+    ``policy_params`` are ``params``, the observation statistics among them."""
     inference = make_inference_fn(_networks(config, env))
-    obs_stats = ts.obs_stats if config.normalize_obs else None
-    return lambda obs: inference((obs_stats, ts.actor_params), obs, jax.random.PRNGKey(0), True)
+    return lambda params, obs: inference(params, obs, jax.random.PRNGKey(0), True)
+
+
+def deterministic_policy(config: SACConfig, env: Env, ts: TrainState) -> Callable[[jax.Array], jax.Array]:
+    """``act(obs [..., obs]) -> action [..., act]``: ``deterministic_inference`` of ``ts``'s
+    actor."""
+    return functools.partial(deterministic_inference(config, env), policy_params(config, ts))
 
 
 def evaluate_policy(config: SACConfig, env: Env, ts: TrainState, key: jax.Array,
