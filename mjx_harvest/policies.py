@@ -2,7 +2,7 @@
 exported policy files, each optionally named for the results table as ``NAME=WHAT``.
 
     --policy osc gravity                    baselines (harvest: osc, gravity; ball_balance: pd, pd_clear)
-    --policy osc_rl=runs/harvest_sac        a run directory (its policy.jaxexport)
+    --policy osc_rl=runs/harvest_sac        a run directory (its policy.jaxexport, from its weights)
     --policy runs/harvest_sac/policy.jaxexport
     --policy best=runs/harvest_sac/policy_best.jaxexport   the run's best-evaluated chunk
 
