@@ -30,6 +30,7 @@ import numpy as np
 
 from mjx_harvest import checkpoints, registry, warm_start
 from mjx_harvest.agents import chunks
+from mjx_harvest.agents.set_encoder import sets_to_encode
 from mjx_harvest.algorithms import get_algorithm
 from mjx_harvest.env import Env
 from mjx_harvest.export import export_policy, policy_info
@@ -183,10 +184,14 @@ def _start(run_dir: RunDir, spec: RunSpec, compiled: Compiled, mgr, resume: bool
 
 def check_warm_start(spec: RunSpec) -> None:
     """Refuses ``spec.init_from`` before anything compiles: a run of another learner or task,
-    one with nothing to start from (``warm_start.source_of``), or one that observes a part of
-    the observation that ``spec``'s task config does not (``warm_start.input_rows``)."""
+    one with nothing to start from (``warm_start.source_of``), one that observes a part of
+    the observation that ``spec``'s task config does not (``warm_start.input_rows``), or one
+    whose networks encode sets of items where ours observes more (``refuse_widening_sets``)."""
     _, source_spec = warm_start.source_of(spec)
-    warm_start.input_rows(make_env(source_spec).observation_blocks, make_env(spec).observation_blocks)
+    source_env, env = make_env(source_spec), make_env(spec)
+    rows = warm_start.input_rows(source_env.observation_blocks, env.observation_blocks)
+    encodes_sets = bool(sets_to_encode(source_spec.algo_config.set_width, source_env.observation_sets))
+    warm_start.refuse_widening_sets(rows, env.observation_size, encodes_sets)
 
 
 def warm_started(spec: RunSpec, state: Any, env: Env) -> Any:

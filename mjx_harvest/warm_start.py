@@ -63,6 +63,19 @@ def input_rows(source: ObservationBlocks, ours: ObservationBlocks) -> np.ndarray
     return np.concatenate(rows)
 
 
+SETS_NOT_WIDENED = ("--init-from: this run's observation has other parts than the source's, and its networks "
+                    "encode sets of items (set_width > 0), whose first layers a warm start cannot widen: "
+                    "warm-start from a run that observes the same parts, or set set_width=0")
+
+
+def refuse_widening_sets(rows: np.ndarray, ours: int, encodes_sets: bool) -> None:
+    """Raises ValueError (``SETS_NOT_WIDENED``) where a source whose networks encode sets of
+    items (``encodes_sets``) would need widening: its inputs at ``rows`` (``input_rows``) are
+    not the whole of our observation of ``ours`` numbers, as they are."""
+    if encodes_sets and not np.array_equal(rows, np.arange(ours)):
+        raise ValueError(SETS_NOT_WIDENED)
+
+
 def widen_inputs(learned: dict[str, Any], rows: np.ndarray, new_obs: jax.Array) -> dict[str, Any]:
     """``learned`` (one seed, observations [source]) fitted to a run whose observation
     [ours] holds the source's inputs at ``rows`` [source] (``input_rows``) and new ones
@@ -82,9 +95,7 @@ def widen_inputs(learned: dict[str, Any], rows: np.ndarray, new_obs: jax.Array) 
         return learned
     paths = [path for tree in learned.values() for path, _ in jax.tree_util.tree_leaves_with_path(tree)]
     if any(name.startswith("SetTorso") for path in paths for name in _names(path)):
-        raise ValueError("--init-from: this run's observation has other parts than the source's, and its "
-                         "networks encode sets of items (set_width > 0), whose first layers a warm start "
-                         "cannot widen: warm-start from a run that observes the same parts, or set set_width=0")
+        raise ValueError(SETS_NOT_WIDENED)
     widen = functools.partial(_widen_first_kernel, rows=rows, ours=ours)
     widened = {name: jax.tree_util.tree_map_with_path(widen, tree) for name, tree in learned.items()
                if name != "obs_stats"}

@@ -165,6 +165,23 @@ def test_a_source_that_observes_a_part_this_run_lacks_is_refused_before_compilin
         trainer.train_run(RunDir(tmp_path / "warm"), spec)
 
 
+def test_a_set_encoding_source_this_run_would_widen_is_refused_before_compiling(ppo_source, tmp_path, monkeypatch):
+    """A harvest source that sees the canopy through a set encoder (its checkpoint copied
+    from another run: nothing of it is read) onto a run that also sees the stem: its first
+    layers cannot be widened, and that is said before anything compiles."""
+    source = RunDir(tmp_path / "source")
+    shutil.copytree(ppo_source[0].root, source.root)
+    sets = {**PPO_SMALL, "set_width": 4}
+    source.write_spec(RunSpec.new("harvest", "ppo", sets, {"observe_obstacles": True}))
+    spec = RunSpec.new("harvest", "ppo", sets, {"observe_obstacles": True, "observe_stem": True},
+                       init_from=str(source.root))
+    monkeypatch.setattr(trainer, "compile_run", lambda spec: pytest.fail("compiled before refusing"))
+    with pytest.raises(ValueError, match="encode sets of items .* set set_width=0"):
+        trainer.train_run(RunDir(tmp_path / "warm"), spec)
+    same = RunSpec.new("harvest", "ppo", sets, {"observe_obstacles": True}, init_from=str(source.root))
+    trainer.check_warm_start(same)  # the same parts: nothing to widen
+
+
 def test_a_source_without_checkpoint_or_config_is_an_error(tmp_path):
     empty = RunDir(tmp_path / "empty")
     empty.write_spec(spec_of("ppo", PPO_SMALL))
