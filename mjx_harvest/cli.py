@@ -27,7 +27,7 @@ from mjx_harvest.envs import ball_balance_table, harvest_table
 from mjx_harvest.episode_trace import episode_ends, make_trace, plot_trace
 from mjx_harvest.evaluate import make_segments
 from mjx_harvest.export import policy_info
-from mjx_harvest.nudge import Nudge, NudgeDims, make_nudge, nudgeable
+from mjx_harvest.nudge import Nudge, NudgeDims, make_nudge, no_nudge, nudgeable
 from mjx_harvest.overrides import parse_overrides
 from mjx_harvest.policies import EvalPolicy, resolve
 from mjx_harvest.run_dir import RunDir, RunSpec
@@ -160,7 +160,8 @@ def _play(task: str, choice: EvalPolicy, overrides: dict, nudge: dict) -> Play:
     """``choice`` in its env with ``nudge`` (std, after_s, dims; {}: none), checked against
     the task config it plays in, before anything compiles."""
     env = registry.make(task, **{**choice.task_config, **overrides})
-    return Play(choice, env, make_nudge(task, env.config, env.action_size, **nudge))
+    return Play(choice, env, make_nudge(task, env.config, env.action_size, **nudge) if nudge
+                else no_nudge(env.action_size))
 
 
 def _say_reward_weights(chosen: list[EvalPolicy], config) -> None:

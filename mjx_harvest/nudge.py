@@ -62,14 +62,17 @@ def nudgeable(act: Callable[[Any, State], jax.Array]) -> Callable[[tuple[Any, Nu
     return play
 
 
+def no_nudge(action_size: int) -> Nudge:
+    """The ``Nudge`` that leaves a policy's ``action_size`` components as they are (std 0)."""
+    return Nudge(jnp.float32(0.0), jnp.int32(0), jnp.ones(action_size))
+
+
 def make_nudge(task: str, config, action_size: int, std: float = 0.0, after_s: float = 0.0,
                dims: NudgeDims = "all") -> Nudge:
-    """The ``Nudge`` of noise ``std`` from ``after_s`` [s] on (0: from the start, for a task
-    config of any kind), on ``dims`` (std 0: none), checked against ``task``'s ``config``
-    (``nudge_after_steps``, ``nudge_components``)."""
+    """The ``Nudge`` of noise ``std`` from ``after_s`` [s] on, on ``dims``, checked against
+    ``task``'s ``config`` (``nudge_after_steps``, ``nudge_components``)."""
     mask = jnp.zeros(action_size).at[nudge_components(task, config, dims)].set(1.0)
-    after_steps = nudge_after_steps(config, after_s) if after_s else 0
-    return Nudge(jnp.float32(std), jnp.int32(after_steps), mask)
+    return Nudge(jnp.float32(std), jnp.int32(nudge_after_steps(config, after_s)), mask)
 
 
 def nudge_components(task: str, config, dims: NudgeDims) -> slice:

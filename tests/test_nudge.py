@@ -8,7 +8,7 @@ import pytest
 from trigger_env import TriggerConfig, TriggerEnv
 
 from mjx_harvest.envs.harvest import HarvestConfig
-from mjx_harvest.nudge import make_nudge, nudge_after_steps, nudge_components, nudged, nudgeable
+from mjx_harvest.nudge import make_nudge, no_nudge, nudge_after_steps, nudge_components, nudged, nudgeable
 
 
 def _reset_batch(keys):
@@ -75,7 +75,7 @@ def test_a_nudge_given_as_inputs_plays_as_its_settings_do():
         at = state.replace(info={**state.info, "steps": jnp.full((3,), step, jnp.int32)})
         alone = np.full((3, 10), 0.5)
         expected = nudged(lambda s: scaled(0.5, s), 0.3, 6, on_null)(at) if noisy else alone
-        np.testing.assert_array_equal(play((0.5, make_nudge("harvest", harvest, 10)), at), alone)
+        np.testing.assert_array_equal(play((0.5, no_nudge(10)), at), alone)
         np.testing.assert_allclose(play((0.5, late), at), expected, rtol=1e-6)
     np.testing.assert_array_equal(play((0.5, late), at)[:, :3], np.full((3, 3), 0.5))
     assert not np.allclose(play((0.5, late), at), 0.5)

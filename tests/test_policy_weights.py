@@ -4,6 +4,7 @@ plays and warm-starts as the original does, and bad weights are clear errors."""
 import shutil
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
@@ -12,7 +13,7 @@ from mjx_harvest import cli, policies, trainer
 from mjx_harvest.checkpoints import CheckpointError
 from mjx_harvest.evaluate import make_evaluate
 from mjx_harvest.export import ArtifactTooNew, policy_info
-from mjx_harvest.nudge import make_nudge, nudgeable
+from mjx_harvest.nudge import no_nudge, nudgeable
 from mjx_harvest.policy_weights import load_weights, save_weights, weights_path
 from mjx_harvest.run_dir import RunDir, RunSpec
 from tests.test_train import PPO_SMALL, SAC_SMALL, spec_of
@@ -152,7 +153,7 @@ def test_eval_plays_policies_of_one_architecture_alone_and_nudged_from_one_trace
     monkeypatch.setattr(cli, "nudgeable", counting)
     env = mjx_harvest.make("point_reach")
     plays = [cli.Play(policies.resolve("point_reach", f"{name}={where.root}", None), env,
-                      make_nudge("point_reach", env.config, env.action_size, std=std))
+                      no_nudge(env.action_size)._replace(std=jnp.float32(std)))
              for where in (run, copy) for name, std in ((f"{where.root.name}", 0.0), (f"{where.root.name}_n", 0.5))]
     rows = cli._run_policies(plays, 8, 3, lambda totals: {"score": float(totals["score"].mean()),
                                                           "nan_action_episodes": 0})
