@@ -23,7 +23,7 @@
 # SCORE=FILE then scores stage B's policy on the soft reading over EPISODES (1000) layouts
 # of seed LAYOUT_SEED (0, the published tables' layouts) into the results JSON FILE, as row
 # RUN_B's name and, with the late posture nudge (std 0.15 on tau_null from 3 s on), as
-# NAME_nudged; its training row counts both stages.
+# NAME_nudged, both in one eval (--alone-too); its training row counts both stages.
 set -uo pipefail
 RUN_A=$1; RUN_B=$2; shift 2
 here=$(dirname "$0")
@@ -54,8 +54,7 @@ if [ "$status" -eq 0 ] && [ -n "${SCORE:-}" ]; then
   name=$(basename "$RUN_B")
   score=(python -m mjx_harvest eval harvest --episodes "${EPISODES:-1000}" --seed "${LAYOUT_SEED:-0}"
          --override "${soft[@]}" --out "$SCORE")
-  "${score[@]}" --policy "$name=$RUN_B" \
-    && "${score[@]}" --policy "${name}_nudged=$RUN_B" --nudge-std 0.15 --nudge-after-s 3 --nudge-dims null
+  "${score[@]}" --policy "$name=$RUN_B" --nudge-std 0.15 --nudge-after-s 3 --nudge-dims null --alone-too
   status=$?
 fi
 exit "$status"

@@ -52,6 +52,7 @@ def evaluate(
     nudge_std: float = 0.0,
     nudge_after_s: float = 0.0,
     nudge_dims: NudgeDims = "all",
+    alone_too: bool = False,
 ) -> None:
     """Evaluates policies over batched episodes and prints the results table.
 
@@ -71,11 +72,15 @@ def evaluate(
       nudge_after_s: the episode time [s] from which on the nudge is added (e.g. 3: only to an arm that has
         not harvested by then).
       nudge_dims: the action components nudged: all; for harvest also target (x_desired) or null (tau_null).
+      alone_too: with a nudge, every policy also plays alone, first, from the same compiled program: its row is
+        NAME, the nudged one's NAME_nudged.
     """
     if episodes < 1:
         raise SystemExit(f"--episodes must be >= 1, got {episodes}")
     if not nudge_std >= 0:
         raise SystemExit(f"--nudge-std must be >= 0, got {nudge_std}")
+    if alone_too and nudge_std == 0:
+        raise SystemExit("--alone-too plays every policy alone beside its nudged row: give the nudge (--nudge-std > 0)")
     if task not in TASK_TABLES:
         raise SystemExit(f"task {task!r} has no results table to evaluate into; tasks with one: "
                          f"{', '.join(TASK_TABLES)}")
@@ -84,16 +89,16 @@ def evaluate(
     env = registry.make(task, **overrides)
     chosen = [resolve(task, text, env) for text in policy]
     nudge = {"std": nudge_std, "after_s": nudge_after_s, "dims": nudge_dims}
-    plays = [_play(task, choice, overrides, nudge if nudge_std > 0 else {}) for choice in chosen]
+    plays = _plays(task, chosen, overrides, nudge if nudge_std > 0 else {}, alone_too)
     if nudge_std > 0:
-        console.print(f"every policy plays nudged: noise of std {nudge_std:g} from {nudge_after_s:g} s on, on "
-                      f"--nudge-dims {nudge_dims} (a rule beside the policy)")
+        console.print(f"every policy plays {'alone and ' if alone_too else ''}nudged: noise of std {nudge_std:g} "
+                      f"from {nudge_after_s:g} s on, on --nudge-dims {nudge_dims} (a rule beside the policy)")
     _say_reward_weights(chosen, env.config)
     enable_compile_cache()
     rows = _run_policies(plays, episodes, seed, table.summarise)
-    if nudge_std > 0:
-        rows = {name: {**row, "nudge": nudge} for name, row in rows.items()}
-    training = {p.name: _training_row(p.training) for p in chosen if p.training}
+    nudged = {p.choice.name for p in plays if float(p.nudge.std) > 0}
+    rows = {name: {**row, "nudge": nudge} if name in nudged else row for name, row in rows.items()}
+    training = {p.choice.name: _training_row(p.choice.training) for p in plays if p.choice.training}
     table.print(rows, console, training)
     out = out or Path("runs") / "eval" / f"{task}_table.json"
     table.update(out, rows, episodes, training)
@@ -162,6 +167,15 @@ def _play(task: str, choice: EvalPolicy, overrides: dict, nudge: dict) -> Play:
     env = registry.make(task, **{**choice.task_config, **overrides})
     return Play(choice, env, make_nudge(task, env.config, env.action_size, **nudge) if nudge
                 else no_nudge(env.action_size))
+
+
+def _plays(task: str, chosen: list[EvalPolicy], overrides: dict, nudge: dict, alone_too: bool) -> list[Play]:
+    """Every policy of ``chosen`` with ``nudge`` (``_play``); with ``alone_too``, each
+    first alone under its own name, then nudged as NAME_nudged."""
+    if not alone_too:
+        return [_play(task, choice, overrides, nudge) for choice in chosen]
+    return [play for choice in chosen for play in (
+        _play(task, choice, overrides, {}), _play(task, choice._replace(name=f"{choice.name}_nudged"), overrides, nudge))]
 
 
 def _say_reward_weights(chosen: list[EvalPolicy], config) -> None:

@@ -97,6 +97,21 @@ def test_eval_nudges_every_policy_and_names_the_nudge(eval_run, tmp_path):
     assert "nudge" not in eval_run[1]["rows"]["osc"]
 
 
+def test_eval_alone_too_plays_each_policy_alone_then_nudged(eval_run, tmp_path):
+    """With --alone-too one eval writes the policy's row alone, equal to the eval alone's,
+    and its nudged row as NAME_nudged, which alone says how it was nudged."""
+    out = tmp_path / "both.json"
+    cli.evaluate("harvest", policy=("osc",), episodes=4, override=FAST, out=out, nudge_std=0.5, nudge_dims="null",
+                 alone_too=True)
+    rows = json.loads(out.read_text())["rows"]
+    alone = eval_run[1]["rows"]["osc"]
+    assert set(rows) == {"osc", "osc_nudged"} and "nudge" not in rows["osc"]
+    for key in ("score", "energy_j", "time_s", "success_rate", "collision_rate"):
+        assert rows["osc"][key] == pytest.approx(alone[key], rel=1e-5, abs=1e-6), key
+    assert rows["osc_nudged"]["nudge"] == {"std": 0.5, "after_s": 0.0, "dims": "null"}
+    assert abs(rows["osc_nudged"]["energy_j"] - alone["energy_j"]) > 0.01 * alone["energy_j"]
+
+
 def test_a_policy_plays_in_its_training_config_less_its_reward_weights():
     trained = {"n_leaves": 0, "observe_obstacles": True, "k_t": 0.3, "k_e": 0.045, "r_c": 10.0}
     plays, reward = policies.split_reward("harvest", trained)
@@ -123,6 +138,7 @@ def test_eval_says_which_reward_weights_score_a_reweighted_policy(capsys):
         (dict(task="harvest", nudge_std=-0.1), "--nudge-std must be >= 0"),
         (dict(task="harvest", nudge_std=0.1, nudge_after_s=12.0), r"--nudge-after-s must lie in \[0, 10\) s"),
         (dict(task="ball_balance", policy=("pd",), nudge_std=0.1, nudge_dims="null"), "for ball_balance use all"),
+        (dict(task="harvest", alone_too=True), "--alone-too plays every policy alone beside its nudged row"),
     ],
 )
 def test_eval_rejects_bad_input(kwargs, message):
