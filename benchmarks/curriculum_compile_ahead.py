@@ -27,6 +27,8 @@ import tyro
 from rich.console import Console
 from rich.table import Table
 
+from fresh_process import fresh_env
+
 CURRICULUM = Path(__file__).resolve().parents[1] / "experiments" / "harvest_soft_curriculum.sh"
 
 
@@ -51,9 +53,8 @@ def run_curriculum(root: Path, precompile: bool, ta: float, tb: float, train_opt
     """Runs the curriculum into ``root``/a and ``root``/b with an empty cache ``root``/cache,
     its output in ``root``/log; returns its seconds from start to end."""
     root.mkdir(parents=True)
-    env = {**os.environ, "MJX_HARVEST_CACHE": str(root / "cache"), "PRECOMPILE": str(precompile).lower(),
-           "TA": f"{ta:g}", "TB": f"{tb:g}", "SIGHT": "true"}
-    env.pop("JAX_COMPILATION_CACHE_DIR", None)
+    env = fresh_env(MJX_HARVEST_CACHE=str(root / "cache"), PRECOMPILE=str(precompile).lower(), TA=f"{ta:g}",
+                    TB=f"{tb:g}", SIGHT="true")
     start = time.perf_counter()
     with open(root / "log", "w") as log:
         done = subprocess.run(["bash", str(CURRICULUM), str(root / "a"), str(root / "b"), *train_options],

@@ -24,6 +24,8 @@ import tyro
 from rich.console import Console
 from rich.table import Table
 
+from fresh_process import fresh_env
+
 SOFT = ("end_on_collision=false", "leaves_collide=false")
 LATE_NUDGE = ("--nudge-std", "0.15", "--nudge-after-s", "3", "--nudge-dims", "null")
 
@@ -39,8 +41,7 @@ def eval_command(run: Path, episodes: int, seed: int, overrides: tuple[str, ...]
 def timed_process(command: list[str], code_dir: str, cache: Path) -> float:
     """Seconds ``python command`` took with ``code_dir`` first on its path ('.': as installed)
     and its compilation cache in ``cache``; SystemExit with the end of its output if it fails."""
-    env = {k: v for k, v in os.environ.items() if k != "JAX_COMPILATION_CACHE_DIR"}
-    env["MJX_HARVEST_CACHE"] = str(cache)
+    env = fresh_env(MJX_HARVEST_CACHE=str(cache))
     if code_dir != ".":
         env["PYTHONPATH"] = os.pathsep.join([str(Path(code_dir).resolve()), env.get("PYTHONPATH", "")])
     start = time.perf_counter()
@@ -78,7 +79,7 @@ def print_table(console: Console, rows: list[dict], title: str) -> None:
 def nudged_over_alone(rows: list[dict]) -> dict[str, float]:
     """Per version, the nudged process's seconds over the lone one's."""
     seconds = {(r["code"], r["play"]): r["process_s"] for r in rows}
-    return {code: seconds[code, "nudged"] / seconds[code, "alone"] for code, _ in seconds}
+    return {r["code"]: seconds[r["code"], "nudged"] / seconds[r["code"], "alone"] for r in rows}
 
 
 def main(run: Path, code: tuple[str, ...] = ("after=.",), episodes: int = 256, seed: int = 1,
